@@ -1,0 +1,6 @@
+mimic_add_library(capture
+  SOURCES
+    src/byte_source.cc
+    src/c3d_parameters.cc
+    src/c3d_reader.cc
+  PUBLIC_DEPS mimic::core)

@@ -1,0 +1,45 @@
+# Helpers every module uses, so warnings, sanitizers and include layout stay uniform.
+
+set(MIMIC_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
+    -Woverloaded-virtual -Wimplicit-fallthrough)
+if(MIMIC_WERROR)
+  list(APPEND MIMIC_WARNING_FLAGS -Werror)
+endif()
+
+if(MIMIC_SANITIZE)
+  if(MIMIC_SANITIZE STREQUAL "thread")
+    set(_mimic_san_flags -fsanitize=thread)
+  else()
+    set(_mimic_san_flags -fsanitize=${MIMIC_SANITIZE} -fno-sanitize-recover=undefined)
+  endif()
+  add_compile_options(${_mimic_san_flags} -fno-omit-frame-pointer)
+  add_link_options(${_mimic_san_flags})
+endif()
+
+# mimic_add_library(<module> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Creates target mimic_<module> with alias mimic::<module>; public headers live in
+# <module>/include/mimic/<module>/.
+function(mimic_add_library module)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(mimic_${module} ${ARG_SOURCES})
+  add_library(mimic::${module} ALIAS mimic_${module})
+  target_include_directories(mimic_${module}
+    PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+    PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_compile_options(mimic_${module} PRIVATE ${MIMIC_WARNING_FLAGS})
+  target_link_libraries(mimic_${module} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+endfunction()
+
+# mimic_add_test(<name> SOURCES ... DEPS ...): one GoogleTest executable per module.
+function(mimic_add_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE ${MIMIC_WARNING_FLAGS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock GTest::gtest_main)
+  # Defaults for tests run straight from the build tree; the environment variables of the same
+  # names override them.
+  target_compile_definitions(${name} PRIVATE
+    MIMIC_TEST_DATA_DEFAULT="${PROJECT_SOURCE_DIR}/tests/data"
+    MIMIC_SHARED_C3D_DIR_DEFAULT="${MIMIC_SHARED_C3D_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()

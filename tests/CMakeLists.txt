@@ -1,0 +1,13 @@
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
+
+add_library(mimic_test_support INTERFACE)
+target_include_directories(mimic_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
+mimic_add_test(core_test
+  SOURCES core/session_test.cc core/status_test.cc
+  DEPS mimic::core mimic_test_support)
+
+mimic_add_test(capture_test
+  SOURCES capture/c3d_reference_test.cc
+  DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
