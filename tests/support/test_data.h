@@ -16,7 +16,7 @@ inline std::filesystem::path TestDataDir() {
 inline std::filesystem::path SharedC3dDir() {
   const char* dir = std::getenv("MIMIC_SHARED_C3D_DIR");
   if (dir == nullptr) dir = MIMIC_SHARED_C3D_DIR_DEFAULT;
-  if ( || !std::filesystem::is_directory(dir)) return {};
+  if (!std::filesystem::is_directory(dir)) return {};
   return dir;
 }
 
