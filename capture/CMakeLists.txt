@@ -3,4 +3,5 @@ mimic_add_library(capture
     src/byte_source.cc
     src/c3d_parameters.cc
     src/c3d_reader.cc
+    src/c3d_writer.cc
   PUBLIC_DEPS mimic::core)

@@ -9,5 +9,5 @@ mimic_add_test(core_test
   DEPS mimic::core mimic_test_support)
 
 mimic_add_test(capture_test
-  SOURCES capture/c3d_reference_test.cc
+  SOURCES capture/c3d_reference_test.cc capture/c3d_writer_test.cc
   DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
