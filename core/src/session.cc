@@ -1,5 +1,6 @@
 #include "mimic/core/session.h"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -47,6 +48,26 @@ Status Session::Validate() const {
     return InvalidArgument("session: analog channels need a positive analog rate");
   }
   return Status::Ok();
+}
+
+std::vector<MarkerGaps> SummarizeGaps(const Session& session) {
+  std::vector<MarkerGaps> gaps(session.marker_count());
+  std::vector<int64_t> run(session.marker_count(), 0);
+  for (int64_t f = 0; f < session.frame_count(); ++f) {
+    const auto frame = session.Frame(f);
+    for (size_t i = 0; i < frame.size(); ++i) {
+      MarkerGaps& g = gaps[i];
+      if (frame[i].valid) {
+        ++g.valid_frames;
+        run[i] = 0;
+        continue;
+      }
+      if (run[i]++ == 0) ++g.gap_count;
+      ++g.missing_frames;
+      g.longest_gap = std::max(g.longest_gap, run[i]);
+    }
+  }
+  return gaps;
 }
 
 }  // namespace mimic

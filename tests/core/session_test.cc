@@ -61,3 +61,27 @@ TEST(AnalogData, ValueAppliesOffsetScaleAndGenScale) {
 
 }  // namespace
 }  // namespace mimic
+
+namespace mimic {
+namespace {
+
+TEST(SummarizeGaps, CountsRunsOfMissingFrames) {
+  Session s;
+  s.point_rate_hz = 100.0;
+  s.labels = {"A", "B"};
+  s.ResizeFrames(8);
+  // A: missing at 0, 3-5 and 7; B: always present.
+  for (int64_t f : {1, 2, 6}) s.At(f, 0) = MarkerPoint::Measured({0, 0, 0});
+  for (int64_t f = 0; f < 8; ++f) s.At(f, 1) = MarkerPoint::Measured({0, 0, 0});
+  const auto gaps = SummarizeGaps(s);
+  ASSERT_EQ(gaps.size(), 2u);
+  EXPECT_EQ(gaps[0].valid_frames, 3);
+  EXPECT_EQ(gaps[0].gap_count, 3);
+  EXPECT_EQ(gaps[0].missing_frames, 5);
+  EXPECT_EQ(gaps[0].longest_gap, 3);
+  EXPECT_EQ(gaps[1].gap_count, 0);
+  EXPECT_EQ(gaps[1].valid_frames, 8);
+}
+
+}  // namespace
+}  // namespace mimic

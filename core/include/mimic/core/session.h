@@ -81,4 +81,14 @@ class Session {
   std::vector<MarkerPoint> markers_;  // frame-major, labels.size() per frame
 };
 
+// Where a marker has no data: runs of consecutive invalid frames.
+struct MarkerGaps {
+  int64_t valid_frames = 0;
+  int64_t gap_count = 0;       // runs of missing frames, including at the start and end
+  int64_t missing_frames = 0;
+  int64_t longest_gap = 0;     // frames
+};
+
+std::vector<MarkerGaps> SummarizeGaps(const Session& session);
+
 }  // namespace mimic

@@ -1,0 +1,21 @@
+// The `mimic` subcommands. Each Add*Command registers its options on the CLI and sets `exit_code`
+// when it runs.
+#pragma once
+
+#include <filesystem>
+
+namespace CLI {
+class App;
+}
+
+namespace mimic::app {
+
+void AddInfoCommand(CLI::App& cli, int* exit_code);
+void AddConvertCommand(CLI::App& cli, int* exit_code);
+void AddDemoCommand(CLI::App& cli, int* exit_code);
+
+// The folder of shipped assets (face model, bundled takes): $MIMIC_ASSETS, else next to an
+// installed binary, else the source tree it was built from.
+std::filesystem::path AssetDir();
+
+}  // namespace mimic::app

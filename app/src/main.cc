@@ -1,0 +1,27 @@
+// mimic: live facial motion capture and retargeting. See README.md for the commands.
+#include <exception>
+#include <iostream>
+
+#include <CLI/CLI.hpp>
+
+#include "commands.h"
+#include "mimic/core/version.h"
+
+int main(int argc, char** argv) {
+  CLI::App cli{"mimic: facial motion capture, cleaning and retargeting onto a muscle-based face"};
+  cli.set_version_flag("--version", mimic::kMimicVersion);
+  cli.require_subcommand(1);
+  int exit_code = 0;
+  mimic::app::AddInfoCommand(cli, &exit_code);
+  mimic::app::AddConvertCommand(cli, &exit_code);
+  mimic::app::AddDemoCommand(cli, &exit_code);
+  try {
+    cli.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return cli.exit(e);
+  } catch (const std::exception& e) {
+    std::cerr << "mimic: " << e.what() << "\n";
+    return 1;
+  }
+  return exit_code;
+}
