@@ -6,6 +6,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <utility>
 
 namespace mimic::capture {
 namespace {
@@ -45,12 +46,14 @@ class FileSource final : public ByteSource {
 
 class BufferSource final : public ByteSource {
  public:
-  explicit BufferSource(std::span<const uint8_t> bytes) : bytes_(bytes) {}
+  BufferSource(std::span<const uint8_t> bytes, std::string name)
+      : bytes_(bytes), name_(std::move(name)) {}
   uint64_t size() const override { return bytes_.size(); }
   Status ReadAt(uint64_t offset, std::span<uint8_t> out) override {
     if (offset > bytes_.size() || out.size() > bytes_.size() - offset) {
-      return DataLoss("buffer ends at byte " + std::to_string(bytes_.size()) + ", read of " +
-                      std::to_string(out.size()) + " bytes at " + std::to_string(offset));
+      return DataLoss(name_ + ": data ends at byte " + std::to_string(bytes_.size()) +
+                      ", read of " + std::to_string(out.size()) + " bytes at byte " +
+                      std::to_string(offset));
     }
     if (!out.empty()) std::memcpy(out.data(), bytes_.data() + offset, out.size());
     return Status::Ok();
@@ -58,6 +61,7 @@ class BufferSource final : public ByteSource {
 
  private:
   std::span<const uint8_t> bytes_;
+  std::string name_;
 };
 
 }  // namespace
@@ -77,8 +81,8 @@ Result<std::unique_ptr<ByteSource>> OpenFileSource(const std::filesystem::path& 
   return std::unique_ptr<ByteSource>(std::make_unique<FileSource>(fd, uint64_t(st.st_size), path.string()));
 }
 
-std::unique_ptr<ByteSource> MemorySource(std::span<const uint8_t> bytes) {
-  return std::make_unique<BufferSource>(bytes);
+std::unique_ptr<ByteSource> MemorySource(std::span<const uint8_t> bytes, std::string name) {
+  return std::make_unique<BufferSource>(bytes, std::move(name));
 }
 
 }  // namespace mimic::capture

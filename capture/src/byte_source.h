@@ -21,6 +21,7 @@ class ByteSource {
 };
 
 Result<std::unique_ptr<ByteSource>> OpenFileSource(const std::filesystem::path& path);
-std::unique_ptr<ByteSource> MemorySource(std::span<const uint8_t> bytes);
+// `name` is what read errors call the buffer, as they call a file by its path.
+std::unique_ptr<ByteSource> MemorySource(std::span<const uint8_t> bytes, std::string name);
 
 }  // namespace mimic::capture

@@ -28,6 +28,9 @@ using c3d::kBlockBytes;
 // Reading more than this per call keeps memory bounded for sessions of any length.
 constexpr uint64_t kChunkBytes = uint64_t(4) << 20;
 constexpr int kMaxParameterBlocks = 255;
+// C3D keeps counts in 16-bit words, read unsigned. Only a float parameter can claim more, no writer
+// does, and believing one would size label and channel tables without bound.
+constexpr uint32_t kMaxCount = 65535;
 
 struct Layout {
   C3dFileInfo info;
@@ -46,7 +49,7 @@ class LayoutParser {
     MIMIC_RETURN_IF_ERROR(ReadParameterSection());
     DecodeHeader();
     MIMIC_RETURN_IF_ERROR(DerivePointLayout());
-    DeriveAnalogLayout();
+    MIMIC_RETURN_IF_ERROR(DeriveAnalogLayout());
     MIMIC_RETURN_IF_ERROR(DeriveFrameCount());
     DeriveEvents();
     return std::move(layout_);
@@ -160,7 +163,12 @@ class LayoutParser {
              " has a next-offset of " + std::to_string(to_next) + "; stopped there");
         break;
       }
-      if (next > n) next = n;
+      if (next > n) {
+        Warn("parameter record '" + name + "' at byte " + std::to_string(record_offset) +
+             " has a next-offset of " + std::to_string(to_next) +
+             ", past the end of the parameter section; stopped there");
+        next = n;
+      }
       const std::span<const uint8_t> body(section_.data() + offset_at + 2, next - (offset_at + 2));
       if (id < 0) {
         C3dGroup& group = info().parameters.groups.emplace_back();
@@ -222,14 +230,12 @@ class LayoutParser {
     }
     for (size_t i = 0; i < dims; ++i) p.dimensions.push_back(body[2 + i]);
     const size_t data_at = 2 + dims;
-    // Bound the product by what the record holds before multiplying further: no overflow.
+    // Saturate the product just past what the record holds: no overflow, and a later zero
+    // dimension (Vicon writes empty arrays as (3, 4, 0)) still makes it 0.
     size_t bytes = p.element_size();
-    for (int d : p.dimensions) {
-      bytes *= size_t(d);
-      if (bytes > body.size()) break;
-    }
+    for (int d : p.dimensions) bytes = std::min(bytes * size_t(d), body.size() + 1);
     if (data_at + bytes > body.size()) {
-      Warn(where + " declares " + std::to_string(bytes) + " data bytes, more than its record holds; skipped");
+      Warn(where + " declares more data than its record holds; skipped");
       return std::nullopt;
     }
     p.data.assign(body.begin() + long(data_at), body.begin() + long(data_at + bytes));
@@ -297,6 +303,10 @@ class LayoutParser {
     in.points_used = hd.point_count;
     if (const auto* used = Param("POINT", "USED")) {
       if (auto v = used->Count()) {
+        if (*v > kMaxCount) {
+          return Error(used->file_offset, "POINT:USED is " + std::to_string(*v) +
+                                              ", more points than a C3D count word holds");
+        }
         if (int(*v) != hd.point_count) {
           Warn("POINT:USED is " + std::to_string(*v) + " but the header says " +
                std::to_string(hd.point_count) + " points; using POINT:USED");
@@ -370,12 +380,19 @@ class LayoutParser {
     return Status::Ok();
   }
 
-  void DeriveAnalogLayout() {
+  Status DeriveAnalogLayout() {
     C3dFileInfo& in = info();
     const C3dParameters& params = in.parameters;
     AnalogData& analog = session().analog;
     int used = 0;
-    if (const auto* p = Param("ANALOG", "USED")) used = int(p->Count().value_or(0));
+    if (const auto* p = Param("ANALOG", "USED")) {
+      const uint32_t v = p->Count().value_or(0);
+      if (v > kMaxCount) {
+        return Error(p->file_offset, "ANALOG:USED is " + std::to_string(v) +
+                                         ", more channels than a C3D count word holds");
+      }
+      used = int(v);
+    }
     double rate = 0.0;
     if (const auto* p = Param("ANALOG", "RATE")) rate = p->Number().value_or(0.0);
     const double point_rate = session().point_rate_hz;
@@ -405,7 +422,7 @@ class LayoutParser {
     in.analog_samples_per_frame = per_frame;
     analog.rate_hz = used > 0 ? rate : 0.0;
     analog.samples_per_frame = per_frame;
-    if (used == 0) return;
+    if (used == 0) return Status::Ok();
 
     if (const auto* f = Param("ANALOG", "FORMAT")) {
       const auto s = f->Strings();
@@ -444,6 +461,7 @@ class LayoutParser {
       ch.scale = c < scales.size() && std::isfinite(scales[c]) ? scales[c] : 1.0;
       ch.offset = c < offsets.size() && std::isfinite(offsets[c]) ? offsets[c] : 0.0;
     }
+    return Status::Ok();
   }
 
   Status DeriveFrameCount() {
@@ -456,18 +474,22 @@ class LayoutParser {
 
     // Data start: the header pointer, checked against POINT:DATA_START (read unsigned).
     uint64_t block = uint64_t(hd.data_start_block);
+    uint64_t block_offset = in.base_offset + 16;
     if (const auto* p = Param("POINT", "DATA_START")) {
       if (auto v = p->Count(); v && *v != block) {
         Warn("POINT:DATA_START is block " + std::to_string(*v) + ", the header says " +
              std::to_string(block));
-        if (block == 0) block = *v;
+        if (block == 0) {
+          block = *v;
+          block_offset = p->file_offset;
+        }
       }
     }
     const uint64_t parameter_block = uint64_t(hd.parameter_block);
     if (block <= parameter_block) {
-      return Error(in.base_offset + 16, "data section pointer (block " + std::to_string(block) +
-                                             ") does not lie after the parameter section (block " +
-                                             std::to_string(parameter_block) + ")");
+      return Error(block_offset, "data section pointer (block " + std::to_string(block) +
+                                     ") does not lie after the parameter section (block " +
+                                     std::to_string(parameter_block) + ")");
     }
     in.data_offset = in.base_offset + (block - 1) * kBlockBytes;
 
@@ -521,14 +543,22 @@ class LayoutParser {
   void DeriveEvents() {
     const C3dParameters& params = info().parameters;
     auto& events = session().events;
-    int used = 0;
-    if (const auto* p = Param("EVENT", "USED")) used = int(p->Count().value_or(0));
+    size_t used = 0;
+    if (const auto* p = Param("EVENT", "USED")) used = p->Count().value_or(0);
     if (used > 0) {
       const auto* times = Param("EVENT", "TIMES");
       const auto labels = params.ConcatenatedStrings("EVENT", "LABELS");
       const auto contexts = params.ConcatenatedStrings("EVENT", "CONTEXTS");
       const auto descriptions = params.ConcatenatedStrings("EVENT", "DESCRIPTIONS");
-      for (size_t i = 0; i < size_t(used); ++i) {
+      // Events past every list the group holds would be blank: the count alone is not believed.
+      const size_t timed = times != nullptr ? (times->Numbers().size() + 1) / 2 : 0;
+      const size_t described = std::max({timed, labels.size(), contexts.size(), descriptions.size()});
+      if (used > described) {
+        Warn("EVENT:USED is " + std::to_string(used) + " but the EVENT group describes " +
+             std::to_string(described) + " events; reading those");
+        used = described;
+      }
+      for (size_t i = 0; i < used; ++i) {
         Event e;
         if (i < labels.size()) e.label = labels[i];
         if (i < contexts.size()) e.context = contexts[i];
@@ -677,7 +707,7 @@ Result<C3dTake> ReadC3d(const std::filesystem::path& path) {
 }
 
 Result<C3dTake> ReadC3dBytes(std::span<const uint8_t> bytes, std::string_view source_name) {
-  auto source = MemorySource(bytes);
+  auto source = MemorySource(bytes, std::string(source_name));
   return ReadAll(*source, std::string(source_name));
 }
 
