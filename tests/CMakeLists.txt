@@ -10,4 +10,5 @@ mimic_add_test(core_test
 
 mimic_add_test(capture_test
   SOURCES capture/c3d_reference_test.cc capture/c3d_writer_test.cc
+    capture/c3d_bad_input_test.cc
   DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
