@@ -16,6 +16,14 @@ if(MIMIC_SANITIZE)
   add_link_options(${_mimic_san_flags})
 endif()
 
+if(MIMIC_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "MIMIC_BUILD_FUZZERS needs clang for libFuzzer: configure with CXX=clang++")
+  endif()
+  # Coverage instrumentation in every library, so the fuzzers see the code they reach.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # mimic_add_library(<module> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
 # Creates target mimic_<module> with alias mimic::<module>; public headers live in
 # <module>/include/mimic/<module>/.

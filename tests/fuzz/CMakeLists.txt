@@ -1,0 +1,6 @@
+# libFuzzer targets. Configure with clang and MIMIC_BUILD_FUZZERS=ON; scripts/fuzz-c3d builds and
+# runs them.
+add_executable(c3d_reader_fuzz c3d_reader_fuzz.cc)
+target_compile_options(c3d_reader_fuzz PRIVATE ${MIMIC_WARNING_FLAGS})
+target_link_libraries(c3d_reader_fuzz PRIVATE mimic::capture)
+target_link_options(c3d_reader_fuzz PRIVATE -fsanitize=fuzzer)
