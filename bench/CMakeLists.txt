@@ -1,0 +1,5 @@
+find_package(benchmark REQUIRED)
+
+add_executable(mimic_bench c3d_bench.cc)
+target_compile_options(mimic_bench PRIVATE ${MIMIC_WARNING_FLAGS})
+target_link_libraries(mimic_bench PRIVATE mimic::capture benchmark::benchmark)

@@ -9,6 +9,13 @@ mimic_add_test(core_test
   DEPS mimic::core mimic_test_support)
 
 mimic_add_test(capture_test
-  SOURCES capture/c3d_reference_test.cc capture/c3d_writer_test.cc
+  SOURCES capture/c3d_reference_test.cc capture/c3d_writer_test.cc capture/text_export_test.cc
+    capture/replay_source_test.cc
     capture/c3d_bad_input_test.cc
   DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
+
+mimic_add_test(app_test
+  SOURCES app/cli_test.cc
+  DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json)
+target_compile_definitions(app_test PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>")
+add_dependencies(app_test mimic)

@@ -101,9 +101,15 @@ int RunDemo(const DemoArgs& args) {
         break;
       }
       if (!*more) break;
-      // Live stages keep up or lose frames; they never stall capture.
-      if (!ring.TryPush(frame)) counters.dropped.fetch_add(1, std::memory_order_relaxed);
-      if (!record_ring.TryPush(frame)) counters.record_dropped.fetch_add(1, std::memory_order_relaxed);
+      if (args.speed == 0.0) {
+        // As fast as possible: a file can wait for the pipeline, so nothing is dropped.
+        while (!ring.TryPush(frame)) std::this_thread::yield();
+        while (!record_ring.TryPush(frame)) std::this_thread::yield();
+      } else {
+        // Live: stages keep up or lose frames; they never stall capture.
+        if (!ring.TryPush(frame)) counters.dropped.fetch_add(1, std::memory_order_relaxed);
+        if (!record_ring.TryPush(frame)) counters.record_dropped.fetch_add(1, std::memory_order_relaxed);
+      }
       counters.delivered.fetch_add(1, std::memory_order_relaxed);
     }
     counters.done = true;

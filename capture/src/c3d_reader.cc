@@ -680,7 +680,7 @@ Result<C3dTake> ReadAll(ByteSource& source, std::string name) {
   Layout& layout = parsed.value();
   C3dFileInfo& in = layout.info;
   Session& session = layout.session;
-  session.ResizeFrames(in.frame_count);
+  session.ResizeFramesForOverwrite(in.frame_count);  // decoding writes every sample
   const size_t analog_per_frame = session.analog.SamplesPerFrameAllChannels();
   session.analog.raw.resize(size_t(in.frame_count) * analog_per_frame);
 

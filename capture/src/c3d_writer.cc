@@ -280,9 +280,7 @@ Result<C3dStreamWriter> C3dStreamWriter::Create(const std::filesystem::path& pat
   w.partial_path_ = path;
   w.partial_path_ += ".partial";
   w.options_ = options;
-  w.layout_ = layout;
-  w.layout_.ResizeFrames(0);
-  w.layout_.analog.raw.clear();
+  w.layout_ = layout.WithoutFrames();
   w.scale_ = options.point_scale > 0.0 ? options.point_scale : 0.1;
   w.frames_per_flush_ = std::max<int64_t>(1, std::llround(options.flush_interval_s * layout.point_rate_hz));
 

@@ -7,6 +7,12 @@
 namespace mimic {
 
 void Session::ResizeFrames(int64_t frame_count) {
+  const size_t old_size = markers_.size();
+  ResizeFramesForOverwrite(frame_count);
+  if (markers_.size() > old_size) std::fill(markers_.begin() + long(old_size), markers_.end(), MarkerPoint{});
+}
+
+void Session::ResizeFramesForOverwrite(int64_t frame_count) {
   frame_count_ = frame_count;
   markers_.resize(size_t(frame_count) * labels.size());
 }
@@ -22,6 +28,20 @@ LabeledFrame Session::CopyFrame(int64_t frame) const {
   out.capture_time_ns = CaptureTimeNs(frame);
   const auto points = Frame(frame);
   out.markers.assign(points.begin(), points.end());
+  return out;
+}
+
+Session Session::WithoutFrames() const {
+  Session out;
+  out.point_rate_hz = point_rate_hz;
+  out.first_frame_number = first_frame_number;
+  out.labels = labels;
+  out.descriptions = descriptions;
+  out.analog.rate_hz = analog.rate_hz;
+  out.analog.samples_per_frame = analog.samples_per_frame;
+  out.analog.gen_scale = analog.gen_scale;
+  out.analog.channels = analog.channels;
+  out.events = events;
   return out;
 }
 

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "mimic/core/large_buffer.h"
 #include "mimic/core/marker_frame.h"
 #include "mimic/core/status.h"
 
@@ -35,7 +36,7 @@ struct AnalogData {
   double gen_scale = 1.0;
   std::vector<AnalogChannel> channels;
   // frame-major, then subframe, then channel; size frames * samples_per_frame * channels.size().
-  std::vector<float> raw;
+  LargeVector<float> raw;
 
   size_t SamplesPerFrameAllChannels() const { return size_t(samples_per_frame) * channels.size(); }
   double Value(int64_t frame, int subframe, size_t channel) const {
@@ -59,6 +60,8 @@ class Session {
 
   // Sets the frame count for the current labels; new samples are invalid.
   void ResizeFrames(int64_t frame_count);
+  // As ResizeFrames, but new samples are left unset: for loaders that write every one.
+  void ResizeFramesForOverwrite(int64_t frame_count);
 
   std::span<MarkerPoint> Frame(int64_t frame) {
     return {markers_.data() + size_t(frame) * labels.size(), labels.size()};
@@ -72,13 +75,16 @@ class Session {
   // Capture time of a stored frame from its number and the point rate.
   int64_t CaptureTimeNs(int64_t frame) const;
   LabeledFrame CopyFrame(int64_t frame) const;
+  // Rate, labels, analog set-up and events without the samples: what a recorder or replay needs.
+  Session WithoutFrames() const;
 
   // Checks that sizes agree (labels, analog samples) and the rate is positive.
   Status Validate() const;
 
  private:
   int64_t frame_count_ = 0;
-  std::vector<MarkerPoint> markers_;  // frame-major, labels.size() per frame
+  // frame-major, labels.size() per frame
+  std::vector<MarkerPoint, LargeBufferAllocator<MarkerPoint, /*kLeaveUnset=*/true>> markers_;
 };
 
 // Where a marker has no data: runs of consecutive invalid frames.
