@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "mimic/capture/c3d_reader.h"
+#include "support/temp_dir.h"
 #include "support/test_data.h"
 
 namespace mimic::capture {
@@ -265,6 +266,33 @@ TEST(C3dBadInput, TruncatedDataKeepsCompleteFrames) {
       }
     }
   }
+}
+
+// The same cut read from disk, frame by frame: the frames present and no further.
+TEST(C3dBadInput, TruncatedFileReadsFrameByFrameUpToTheCut) {
+  const Bytes intact = LoadSample("amass_Eb015si.c3d");
+  ASSERT_FALSE(intact.empty());
+  auto whole = Read(intact);
+  ASSERT_TRUE(whole.ok()) << whole.status().ToString();
+  const Bytes cut(intact.begin(),
+                  intact.begin() + long(whole->info.data_offset + 7 * whole->info.frame_bytes + 11));
+  mimic::testing::TempDir dir;
+  const auto path = dir / "cut.c3d";
+  std::ofstream(path, std::ios::binary).write(reinterpret_cast<const char*>(cut.data()), long(cut.size()));
+
+  auto reader = C3dFrameReader::Open(path);
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  EXPECT_EQ(reader->info().frame_count, 7);
+  EXPECT_TRUE(HasWarning(reader->info(), "450 frames declared, 7 complete frames present"));
+  LabeledFrame frame;
+  std::vector<float> analog;
+  ASSERT_TRUE(reader->Read(6, &frame, &analog).ok());
+  for (size_t m = 0; m < frame.markers.size(); ++m) {
+    EXPECT_TRUE(SameSample(frame.markers[m], whole->session.At(6, m))) << m;
+  }
+  const Status past = reader->Read(7, &frame);
+  EXPECT_EQ(past.code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(past.message(), StartsWith(path.string() + ": frame index 7 is outside 0..6"));
 }
 
 TEST(C3dBadInput, LeadingZeroBytesAreSkipped) {
