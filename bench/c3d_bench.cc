@@ -125,26 +125,17 @@ void BM_ReadLoopInProcess(benchmark::State& state) {
   Report(state, fx.bytes, fx.frames);
 }
 
+// Argument 1: a process's first read, storage fresh from the kernel, which zeroes every page.
+// Argument 0: take after take, as batch tools read, storage reused.
 void BM_ReadC3dSession(benchmark::State& state) {
   Fixture& fx = Shared();
+  const bool fresh_memory = state.range(0) != 0;
   for (auto _ : state) {
-    auto take = ReadC3d(fx.take);
-    if (!take.ok() || take->session.frame_count() != fx.frames) {
-      state.SkipWithError("read failed");
-      break;
+    if (fresh_memory) {
+      state.PauseTiming();
+      ReleaseCachedLargeBuffers();
+      state.ResumeTiming();
     }
-    benchmark::DoNotOptimize(take->session.At(fx.frames - 1, 0));
-  }
-  Report(state, fx.bytes, fx.frames);
-}
-
-// A process's first read: storage comes fresh from the kernel, which zeroes every page.
-void BM_ReadC3dSessionFreshMemory(benchmark::State& state) {
-  Fixture& fx = Shared();
-  for (auto _ : state) {
-    state.PauseTiming();
-    ReleaseCachedLargeBuffers();
-    state.ResumeTiming();
     auto take = ReadC3d(fx.take);
     if (!take.ok() || take->session.frame_count() != fx.frames) {
       state.SkipWithError("read failed");
@@ -208,8 +199,7 @@ void BM_RecordStreamDurable(benchmark::State& state) {
 
 BENCHMARK(BM_CatToDevNull)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadLoopInProcess)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ReadC3dSession)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ReadC3dSessionFreshMemory)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadC3dSession)->ArgName("fresh_memory")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReplayFrameByFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_WriteC3dSession)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RecordStreamDurable)->Unit(benchmark::kMillisecond)->UseRealTime();

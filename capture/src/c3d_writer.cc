@@ -322,55 +322,35 @@ Result<C3dStreamWriter> C3dStreamWriter::Create(const std::filesystem::path& pat
   w.trial_end_at_ = at("TRIAL:ACTUAL_END_FIELD");
 
   // A leftover .partial is a take that never closed: it must be recovered, not replaced.
-  w.fd_ = ::open(w.partial_path_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (w.fd_ < 0) return IoError(Errno("cannot create", w.partial_path_));
+  w.fd_.value = ::open(w.partial_path_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (w.fd_.value < 0) return IoError(Errno("cannot create", w.partial_path_));
   w.next_frame_number_ = layout.first_frame_number;
-  MIMIC_RETURN_IF_ERROR(w.WriteAll(head));
+  Status started = w.WriteAll(head);
+  if (started.ok()) started = w.PatchCounts();
+  if (!started.ok()) {
+    // Nothing is recorded yet: leave no half-made file behind, and no writer to close.
+    ::close(std::exchange(w.fd_.value, -1));
+    std::error_code ignored;
+    std::filesystem::remove(w.partial_path_, ignored);
+    return started;
+  }
   w.file_bytes_ = head.size();
-  MIMIC_RETURN_IF_ERROR(w.PatchCounts());
 
   w.missing_frame_.resize((layout.labels.size() * 4 + analog_per_frame) * 4, 0);
   for (size_t i = 0; i < layout.labels.size(); ++i) PutF32(&w.missing_frame_[i * 16 + 12], -1.0f);
   return w;
 }
 
-C3dStreamWriter::C3dStreamWriter(C3dStreamWriter&& o) noexcept { *this = std::move(o); }
-
-C3dStreamWriter& C3dStreamWriter::operator=(C3dStreamWriter&& o) noexcept {
-  if (this != &o) {
-    if (fd_ >= 0) (void)Close();
-    fd_ = std::exchange(o.fd_, -1);
-    path_ = std::move(o.path_);
-    partial_path_ = std::move(o.partial_path_);
-    options_ = o.options_;
-    layout_ = std::move(o.layout_);
-    scale_ = o.scale_;
-    parameter_blocks_ = o.parameter_blocks_;
-    data_offset_ = o.data_offset_;
-    file_bytes_ = o.file_bytes_;
-    frames_ = o.frames_;
-    frames_durable_ = o.frames_durable_;
-    frames_per_flush_ = o.frames_per_flush_;
-    next_frame_number_ = o.next_frame_number_;
-    pending_ = std::move(o.pending_);
-    missing_frame_ = std::move(o.missing_frame_);
-    frames_at_ = o.frames_at_;
-    long_frames_at_ = o.long_frames_at_;
-    trial_start_at_ = o.trial_start_at_;
-    trial_end_at_ = o.trial_end_at_;
-    sealed_ = o.sealed_;
-  }
-  return *this;
-}
+C3dStreamWriter::C3dStreamWriter(C3dStreamWriter&&) noexcept = default;
 
 C3dStreamWriter::~C3dStreamWriter() {
-  if (fd_ >= 0) (void)Close();
+  if (fd_.value >= 0) (void)Close();
 }
 
 Status C3dStreamWriter::WriteAll(std::span<const uint8_t> bytes) {
   size_t done = 0;
   while (done < bytes.size()) {
-    const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
+    const ssize_t n = ::write(fd_.value, bytes.data() + done, bytes.size() - done);
     if (n < 0 && errno == EINTR) continue;
     if (n < 0) return IoError(Errno("write failed", partial_path_));
     done += size_t(n);
@@ -379,7 +359,7 @@ Status C3dStreamWriter::WriteAll(std::span<const uint8_t> bytes) {
 }
 
 Status C3dStreamWriter::Sync() {
-  if (::fdatasync(fd_) != 0) return IoError(Errno("fdatasync failed", partial_path_));
+  if (::fdatasync(fd_.value) != 0) return IoError(Errno("fdatasync failed", partial_path_));
   return Status::Ok();
 }
 
@@ -387,7 +367,7 @@ Status C3dStreamWriter::PatchCounts() {
   const int64_t first = layout_.first_frame_number;
   const int64_t last = first + frames_ - 1;
   auto pwrite_all = [&](uint64_t offset, const uint8_t* bytes, size_t n) -> Status {
-    if (::pwrite(fd_, bytes, n, off_t(offset)) != ssize_t(n)) {
+    if (::pwrite(fd_.value, bytes, n, off_t(offset)) != ssize_t(n)) {
       return IoError(Errno("header update failed", partial_path_));
     }
     return Status::Ok();
@@ -431,7 +411,7 @@ void C3dStreamWriter::EncodeMarkers(std::span<const MarkerPoint> markers) {
 
 Status C3dStreamWriter::AppendMarkers(std::span<const MarkerPoint> markers,
                                       std::span<const float> analog_raw) {
-  if (fd_ < 0 || sealed_) return FailedPrecondition(partial_path_.string() + ": writer is closed");
+  if (fd_.value < 0 || sealed_) return FailedPrecondition(partial_path_.string() + ": writer is closed");
   if (markers.size() != layout_.labels.size()) {
     return InvalidArgument(partial_path_.string() + ": frame has " + std::to_string(markers.size()) +
                            " markers, the take has " + std::to_string(layout_.labels.size()) + " labels");
@@ -476,7 +456,7 @@ Status C3dStreamWriter::Append(const LabeledFrame& frame, std::span<const float>
 void C3dStreamWriter::AddEvent(Event event) { layout_.events.push_back(std::move(event)); }
 
 Status C3dStreamWriter::Flush() {
-  if (fd_ < 0) return FailedPrecondition(partial_path_.string() + ": writer is closed");
+  if (fd_.value < 0) return FailedPrecondition(partial_path_.string() + ": writer is closed");
   MIMIC_RETURN_IF_ERROR(WriteAll(pending_));
   file_bytes_ += pending_.size();
   pending_.clear();
@@ -489,7 +469,7 @@ Status C3dStreamWriter::Flush() {
 }
 
 Status C3dStreamWriter::Close() {
-  if (fd_ < 0) return FailedPrecondition(partial_path_.string() + ": writer is closed");
+  if (fd_.value < 0) return FailedPrecondition(partial_path_.string() + ": writer is closed");
   Status status = Flush();
   sealed_ = true;
   if (status.ok()) {
@@ -507,7 +487,7 @@ Status C3dStreamWriter::Close() {
     Lock(&params, "POINT", {"DATA_START"});
     EncodedParameters encoded = EncodeParameters(params);
     std::vector<uint8_t> header(kBlockBytes, 0);
-    if (::pread(fd_, header.data(), kBlockBytes, 0) != ssize_t(kBlockBytes)) {
+    if (::pread(fd_.value, header.data(), kBlockBytes, 0) != ssize_t(kBlockBytes)) {
       status = IoError(Errno("cannot reread the header", partial_path_));
     }
     const size_t count = std::min<size_t>(layout_.events.size(), c3d::kMaxHeaderEvents);
@@ -519,7 +499,7 @@ Status C3dStreamWriter::Close() {
       std::memcpy(label, layout_.events[i].label.data(), std::min<size_t>(4, layout_.events[i].label.size()));
       std::memcpy(&header[(199 - 1) * 2 + 4 * i], label, 4);
     }
-    if (status.ok() && ::pwrite(fd_, header.data(), kBlockBytes, 0) != ssize_t(kBlockBytes)) {
+    if (status.ok() && ::pwrite(fd_.value, header.data(), kBlockBytes, 0) != ssize_t(kBlockBytes)) {
       status = IoError(Errno("header update failed", partial_path_));
     }
     if (status.ok() && 4 + encoded.bytes.size() <= parameter_blocks_ * kBlockBytes) {
@@ -529,7 +509,7 @@ Status C3dStreamWriter::Close() {
       section[2] = uint8_t(parameter_blocks_);
       section[3] = uint8_t(C3dProcessor::kIntel);
       std::memcpy(section.data() + 4, encoded.bytes.data(), encoded.bytes.size());
-      if (::pwrite(fd_, section.data(), section.size(), off_t(kBlockBytes)) != ssize_t(section.size())) {
+      if (::pwrite(fd_.value, section.data(), section.size(), off_t(kBlockBytes)) != ssize_t(section.size())) {
         status = IoError(Errno("parameter update failed", partial_path_));
       }
       frames_at_ = kBlockBytes + 4 + encoded.data_at.at("POINT:FRAMES");
@@ -539,9 +519,9 @@ Status C3dStreamWriter::Close() {
       if (status.ok()) status = PatchCounts();
     }
   }
-  if (status.ok() && ::fsync(fd_) != 0) status = IoError(Errno("fsync failed", partial_path_));
-  if (::close(fd_) != 0 && status.ok()) status = IoError(Errno("close failed", partial_path_));
-  fd_ = -1;
+  if (status.ok() && ::fsync(fd_.value) != 0) status = IoError(Errno("fsync failed", partial_path_));
+  if (::close(fd_.value) != 0 && status.ok()) status = IoError(Errno("close failed", partial_path_));
+  fd_.value = -1;
   if (!status.ok()) return status;  // the .partial stays for recovery
   if (!options_.overwrite && std::filesystem::exists(path_)) {
     return FailedPrecondition(path_.string() + ": appeared while recording; the take stays in " +

@@ -179,7 +179,8 @@ TEST(C3dStreamWriter, SurvivesKillNine) {
   for (int i = 0; i < 500; ++i) {
     ::usleep(10000);
     std::error_code ec;
-    if (std::filesystem::file_size(dir / "take.c3d.partial", ec) > 200000) break;
+    const auto size = std::filesystem::file_size(dir / "take.c3d.partial", ec);
+    if (!ec && size > 200000) break;
   }
   ::kill(child, SIGKILL);
   int status = 0;

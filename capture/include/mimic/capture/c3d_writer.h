@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "mimic/capture/c3d_parameters.h"
@@ -54,7 +55,8 @@ class C3dStreamWriter {
   static Result<C3dStreamWriter> Create(const std::filesystem::path& path, const Session& layout,
                                         const C3dWriteOptions& options = {});
   C3dStreamWriter(C3dStreamWriter&&) noexcept;
-  C3dStreamWriter& operator=(C3dStreamWriter&&) noexcept;
+  // No assignment: replacing an open writer would have to close its take behind the caller's back.
+  C3dStreamWriter& operator=(C3dStreamWriter&&) = delete;
   // Closes if Close() was not called; errors then only reach the log-less void, so call Close().
   ~C3dStreamWriter();
 
@@ -80,7 +82,14 @@ class C3dStreamWriter {
   Status Sync();
   void EncodeMarkers(std::span<const MarkerPoint> markers);
 
-  int fd_ = -1;
+  // The open .partial; a moved-from writer holds none, so its destructor does nothing.
+  struct Fd {
+    int value = -1;
+    Fd() = default;
+    Fd(Fd&& o) noexcept : value(std::exchange(o.value, -1)) {}
+    Fd& operator=(Fd&&) = delete;
+  };
+  Fd fd_;
   std::filesystem::path path_;
   std::filesystem::path partial_path_;
   C3dWriteOptions options_;
