@@ -2,6 +2,7 @@
 // 10 minutes (MIMIC_BENCH_SECONDS overrides the length), Intel float. Reading is compared side by
 // side with the floor any reader sits on: `cat FILE > /dev/null` from the page cache, and the same
 // read() loop in process.
+#include <benchmark/benchmark.h>
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -14,8 +15,6 @@
 #include <random>
 #include <string>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "mimic/capture/c3d_reader.h"
 #include "mimic/capture/c3d_writer.h"
@@ -87,8 +86,8 @@ Fixture& Shared() {
 
 void Report(benchmark::State& state, uint64_t bytes, int64_t frames) {
   state.SetBytesProcessed(int64_t(state.iterations()) * int64_t(bytes));
-  state.counters["frames/s"] = benchmark::Counter(double(state.iterations()) * double(frames),
-                                                  benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(double(state.iterations()) * double(frames), benchmark::Counter::kIsRate);
 }
 
 void BM_CatToDevNull(benchmark::State& state) {
@@ -199,7 +198,12 @@ void BM_RecordStreamDurable(benchmark::State& state) {
 
 BENCHMARK(BM_CatToDevNull)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadLoopInProcess)->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(BM_ReadC3dSession)->ArgName("fresh_memory")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_ReadC3dSession)
+    ->ArgName("fresh_memory")
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 BENCHMARK(BM_ReplayFrameByFrame)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_WriteC3dSession)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_RecordStreamDurable)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -1,8 +1,7 @@
 // `mimic convert IN.c3d OUT.{c3d,trc,csv}`.
+#include <CLI/CLI.hpp>
 #include <iostream>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "commands.h"
 #include "mimic/capture/c3d_reader.h"
@@ -15,7 +14,8 @@ void AddConvertCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand("convert", "Convert a C3D take to C3D (Intel float), TRC (OpenSim) or CSV");
   static std::string in_path, out_path;
   cmd->add_option("in", in_path, "C3D file to read")->required();
-  cmd->add_option("out", out_path, "Output file; the extension (.c3d, .trc, .csv) picks the format")->required();
+  cmd->add_option("out", out_path, "Output file; the extension (.c3d, .trc, .csv) picks the format")
+      ->required();
   cmd->callback([exit_code] {
     auto take = capture::ReadC3d(in_path);
     if (!take.ok()) {

@@ -3,6 +3,7 @@
 // pipeline's health once a second, and a deep one (over 10 s) to the recorder thread, so disk
 // syncs never stall the live path. Later stages (tracking, retargeting, the face) join the
 // pipeline thread as they land.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -12,8 +13,6 @@
 #include <string>
 #include <thread>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 #include "commands.h"
 #include "info_summary.h"
@@ -143,13 +142,20 @@ int RunDemo(const DemoArgs& args) {
     const auto now = std::chrono::steady_clock::now();
     const double dt = std::chrono::duration<double>(now - last_report).count();
     const double fps = dt > 0 ? double(processed - processed_at_report) / dt : 0.0;
-    std::printf("%s t=%6.1fs  frames %6lld  fps %6.1f  latency p50 %.3f ms  p99 %.3f ms  dropped %lld  "
-                "ring %zu/%zu  recorder behind %zu, dropped %lld\n",
-                final_line ? "total" : "live ", std::chrono::duration<double>(now - start).count(),
-                static_cast<long long>(processed), fps, Percentile(&latencies_ms, 0.5),
-                Percentile(&latencies_ms, 0.99), static_cast<long long>(counters.dropped.load()),
-                ring.size(), ring.capacity(), record_ring.size(),
-                static_cast<long long>(counters.record_dropped.load()));
+    std::printf(
+        "%s t=%6.1fs  frames %6lld  fps %6.1f  latency p50 %.3f ms  p99 %.3f ms  dropped %lld  "
+        "ring %zu/%zu  recorder behind %zu, dropped %lld\n",
+        final_line ? "total" : "live ",
+        std::chrono::duration<double>(now - start).count(),
+        static_cast<long long>(processed),
+        fps,
+        Percentile(&latencies_ms, 0.5),
+        Percentile(&latencies_ms, 0.99),
+        static_cast<long long>(counters.dropped.load()),
+        ring.size(),
+        ring.capacity(),
+        record_ring.size(),
+        static_cast<long long>(counters.record_dropped.load()));
     std::fflush(stdout);
     latencies_ms.clear();
     processed_at_report = processed;
@@ -187,7 +193,8 @@ int RunDemo(const DemoArgs& args) {
 }  // namespace
 
 void AddDemoCommand(CLI::App& cli, int* exit_code) {
-  auto* cmd = cli.add_subcommand("demo", "Replay the bundled facial take through the live pipeline and record it");
+  auto* cmd =
+      cli.add_subcommand("demo", "Replay the bundled facial take through the live pipeline and record it");
   static DemoArgs args;
   cmd->add_option("--take", args.take, "C3D take to replay instead of the bundled one");
   cmd->add_option("--speed", args.speed, "Playback speed: 1 real time, 0 as fast as possible")

@@ -1,10 +1,9 @@
 // `mimic info TAKE.c3d [--json]`: what a take holds and how complete it is.
+#include <CLI/CLI.hpp>
 #include <cstdio>
 #include <iostream>
-#include <string>
-
-#include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "commands.h"
 #include "info_summary.h"
@@ -35,15 +34,18 @@ std::string Fixed(double v, int decimals) {
 void PrintText(const json& s) {
   std::cout << "file       " << s["file"].get<std::string>() << " (" << s["file_size_bytes"].get<uint64_t>()
             << " bytes)\n";
-  std::cout << "writer     " << (s["writer"].get<std::string>().empty() ? "not recorded" : s["writer"].get<std::string>())
+  std::cout << "writer     "
+            << (s["writer"].get<std::string>().empty() ? "not recorded" : s["writer"].get<std::string>())
             << "\n";
   std::cout << "format     " << s["processor"].get<std::string>() << ", " << s["storage"].get<std::string>()
             << " storage, POINT:SCALE " << s["point_scale"].get<double>() << "\n";
   std::cout << "rate       " << s["point_rate_hz"].get<double>() << " Hz\n";
-  std::cout << "frames     " << s["frames"].get<int64_t>() << " (numbers " << s["first_frame_number"].get<int64_t>()
-            << ".." << s["first_frame_number"].get<int64_t>() + s["frames"].get<int64_t>() - 1 << ", "
+  std::cout << "frames     " << s["frames"].get<int64_t>() << " (numbers "
+            << s["first_frame_number"].get<int64_t>() << ".."
+            << s["first_frame_number"].get<int64_t>() + s["frames"].get<int64_t>() - 1 << ", "
             << Fixed(s["duration_s"].get<double>(), 2) << " s)";
-  if (s["frames_declared"] != s["frames"]) std::cout << ", " << s["frames_declared"].get<int64_t>() << " declared";
+  if (s["frames_declared"] != s["frames"])
+    std::cout << ", " << s["frames_declared"].get<int64_t>() << " declared";
   std::cout << "\n";
   std::cout << "points     " << s["points"].get<int>() << " (" << s["point_units"].get<std::string>() << "), "
             << Fixed(s["valid_percent"].get<double>(), 1) << " % of samples present\n";
@@ -51,20 +53,24 @@ void PrintText(const json& s) {
   if (a["channels"].get<int>() == 0) {
     std::cout << "analog     none\n";
   } else {
-    std::cout << "analog     " << a["channels"].get<int>() << " channels at " << a["rate_hz"].get<double>() << " Hz ("
-              << a["samples_per_frame"].get<int>() << " per frame)\n";
+    std::cout << "analog     " << a["channels"].get<int>() << " channels at " << a["rate_hz"].get<double>()
+              << " Hz (" << a["samples_per_frame"].get<int>() << " per frame)\n";
   }
   std::cout << "events     " << s["events"].size() << "\n";
   for (const json& e : s["events"]) {
-    std::cout << "           " << Fixed(e["time_s"].get<double>(), 3) << " s  " << e["label"].get<std::string>();
+    std::cout << "           " << Fixed(e["time_s"].get<double>(), 3) << " s  "
+              << e["label"].get<std::string>();
     if (!e["context"].get<std::string>().empty()) std::cout << " (" << e["context"].get<std::string>() << ")";
     std::cout << "\n";
   }
   std::cout << "markers    label                       present   gaps  missing  longest gap\n";
   for (const json& m : s["markers"]) {
     char line[160];
-    std::snprintf(line, sizeof line, "           %-26s %6.1f %%  %5lld  %7lld  %7lld frames\n",
-                  m["label"].get<std::string>().c_str(), m["present_percent"].get<double>(),
+    std::snprintf(line,
+                  sizeof line,
+                  "           %-26s %6.1f %%  %5lld  %7lld  %7lld frames\n",
+                  m["label"].get<std::string>().c_str(),
+                  m["present_percent"].get<double>(),
                   static_cast<long long>(m["gaps"].get<int64_t>()),
                   static_cast<long long>(m["missing_frames"].get<int64_t>()),
                   static_cast<long long>(m["longest_gap_frames"].get<int64_t>()));
@@ -97,13 +103,14 @@ json SummarizeTake(const capture::C3dTake& take) {
   json markers = json::array();
   for (size_t i = 0; i < gaps.size(); ++i) {
     valid += gaps[i].valid_frames;
-    markers.push_back({{"label", session.labels[i]},
-                       {"present_percent", session.frame_count() > 0 ? 100.0 * double(gaps[i].valid_frames) /
-                                                                           double(session.frame_count())
-                                                                     : 0.0},
-                       {"gaps", gaps[i].gap_count},
-                       {"missing_frames", gaps[i].missing_frames},
-                       {"longest_gap_frames", gaps[i].longest_gap}});
+    markers.push_back(
+        {{"label", session.labels[i]},
+         {"present_percent",
+          session.frame_count() > 0 ? 100.0 * double(gaps[i].valid_frames) / double(session.frame_count())
+                                    : 0.0},
+         {"gaps", gaps[i].gap_count},
+         {"missing_frames", gaps[i].missing_frames},
+         {"longest_gap_frames", gaps[i].longest_gap}});
   }
   const double samples = double(session.frame_count()) * double(session.marker_count());
   s["valid_percent"] = samples > 0 ? 100.0 * double(valid) / samples : 0.0;
@@ -126,8 +133,9 @@ json SummarizeTake(const capture::C3dTake& take) {
 void PrintTakeSummary(const capture::C3dTake& take) { PrintText(SummarizeTake(take)); }
 
 void AddInfoCommand(CLI::App& cli, int* exit_code) {
-  auto* cmd = cli.add_subcommand("info", "Summarise a C3D take: writer, format, rate, frames, labels, gaps, "
-                                         "analog, events");
+  auto* cmd = cli.add_subcommand("info",
+                                 "Summarise a C3D take: writer, format, rate, frames, labels, gaps, "
+                                 "analog, events");
   static std::string path;
   static bool as_json = false;
   cmd->add_option("take", path, "C3D file")->required();

@@ -1,8 +1,7 @@
 // mimic: live facial motion capture and retargeting. See README.md for the commands.
+#include <CLI/CLI.hpp>
 #include <exception>
 #include <iostream>
-
-#include <CLI/CLI.hpp>
 
 #include "commands.h"
 #include "mimic/core/version.h"

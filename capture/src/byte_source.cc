@@ -30,8 +30,8 @@ class FileSource final : public ByteSource {
                        std::strerror(errno));
       }
       if (n == 0) {
-        return DataLoss(name_ + ": file ends at byte " + std::to_string(offset + done) +
-                        ", expected " + std::to_string(out.size() - done) + " more bytes");
+        return DataLoss(name_ + ": file ends at byte " + std::to_string(offset + done) + ", expected " +
+                        std::to_string(out.size() - done) + " more bytes");
       }
       done += size_t(n);
     }
@@ -46,14 +46,12 @@ class FileSource final : public ByteSource {
 
 class BufferSource final : public ByteSource {
  public:
-  BufferSource(std::span<const uint8_t> bytes, std::string name)
-      : bytes_(bytes), name_(std::move(name)) {}
+  BufferSource(std::span<const uint8_t> bytes, std::string name) : bytes_(bytes), name_(std::move(name)) {}
   uint64_t size() const override { return bytes_.size(); }
   Status ReadAt(uint64_t offset, std::span<uint8_t> out) override {
     if (offset > bytes_.size() || out.size() > bytes_.size() - offset) {
-      return DataLoss(name_ + ": data ends at byte " + std::to_string(bytes_.size()) +
-                      ", read of " + std::to_string(out.size()) + " bytes at byte " +
-                      std::to_string(offset));
+      return DataLoss(name_ + ": data ends at byte " + std::to_string(bytes_.size()) + ", read of " +
+                      std::to_string(out.size()) + " bytes at byte " + std::to_string(offset));
     }
     if (!out.empty()) std::memcpy(out.data(), bytes_.data() + offset, out.size());
     return Status::Ok();

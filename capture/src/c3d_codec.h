@@ -26,8 +26,7 @@ inline float BitsToFloat(uint32_t bits) {
 struct IntelWords {
   static uint16_t U16(const uint8_t* p) { return LittleU16(p); }
   static float F32(const uint8_t* p) {
-    return BitsToFloat(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 |
-                       uint32_t(p[3]) << 24);
+    return BitsToFloat(uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24);
   }
 };
 
@@ -46,8 +45,7 @@ struct DecWords {
 struct MipsWords {
   static uint16_t U16(const uint8_t* p) { return BigU16(p); }
   static float F32(const uint8_t* p) {
-    return BitsToFloat(uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 |
-                       uint32_t(p[3]));
+    return BitsToFloat(uint32_t(p[0]) << 24 | uint32_t(p[1]) << 16 | uint32_t(p[2]) << 8 | uint32_t(p[3]));
   }
 };
 

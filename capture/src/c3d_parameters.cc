@@ -13,13 +13,11 @@ bool C3dNameEquals(std::string_view a, std::string_view b) {
          });
 }
 
-size_t C3dParameter::element_size() const {
-  return size_t(type == C3dType::kChar ? 1 : int(type));
-}
+size_t C3dParameter::element_size() const { return size_t(type == C3dType::kChar ? 1 : int(type)); }
 
 size_t C3dParameter::element_count() const {
-  return std::accumulate(dimensions.begin(), dimensions.end(), size_t{1},
-                         [](size_t n, int d) { return n * size_t(d); });
+  return std::accumulate(
+      dimensions.begin(), dimensions.end(), size_t{1}, [](size_t n, int d) { return n * size_t(d); });
 }
 
 std::optional<double> C3dParameter::Number(size_t i) const {
@@ -63,14 +61,14 @@ std::vector<std::string> C3dParameter::Strings() const {
   const size_t count = length == 0 ? 0 : std::min(data.size() / length, element_count() / length);
   for (size_t i = 0; i < count; ++i) {
     std::string s(reinterpret_cast<const char*>(data.data()) + i * length, length);
-    s.erase(std::find_if(s.rbegin(), s.rend(), [](char c) { return c != ' ' && c != '\0'; }).base(),
-            s.end());
+    s.erase(std::find_if(s.rbegin(), s.rend(), [](char c) { return c != ' ' && c != '\0'; }).base(), s.end());
     out.push_back(std::move(s));
   }
   return out;
 }
 
-C3dParameter C3dParameter::Chars(std::string name, const std::vector<std::string>& values,
+C3dParameter C3dParameter::Chars(std::string name,
+                                 const std::vector<std::string>& values,
                                  std::string description) {
   C3dParameter p;
   p.name = std::move(name);
@@ -91,8 +89,7 @@ C3dParameter C3dParameter::Chars(std::string name, const std::vector<std::string
   return p;
 }
 
-C3dParameter C3dParameter::Int16s(std::string name, const std::vector<int>& values,
-                                  std::string description) {
+C3dParameter C3dParameter::Int16s(std::string name, const std::vector<int>& values, std::string description) {
   C3dParameter p;
   p.name = std::move(name);
   p.description = std::move(description);
@@ -105,7 +102,8 @@ C3dParameter C3dParameter::Int16s(std::string name, const std::vector<int>& valu
   return p;
 }
 
-C3dParameter C3dParameter::Floats(std::string name, const std::vector<float>& values,
+C3dParameter C3dParameter::Floats(std::string name,
+                                  const std::vector<float>& values,
                                   std::string description) {
   C3dParameter p;
   p.name = std::move(name);
@@ -204,8 +202,7 @@ std::vector<std::string> C3dParameters::ConcatenatedStrings(std::string_view gro
   return out;
 }
 
-std::vector<double> C3dParameters::ConcatenatedNumbers(std::string_view group,
-                                                       std::string_view name) const {
+std::vector<double> C3dParameters::ConcatenatedNumbers(std::string_view group, std::string_view name) const {
   std::vector<double> out;
   for (int i = 1;; ++i) {
     const C3dParameter* p = Find(group, SuffixedName(name, i));

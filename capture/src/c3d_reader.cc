@@ -67,8 +67,7 @@ class LayoutParser {
   Status ReadHeaderBlock() {
     const uint64_t size = info().file_size;
     if (size < kBlockBytes) {
-      return Error(0, "file is " + std::to_string(size) +
-                          " bytes, shorter than the 512-byte C3D header");
+      return Error(0, "file is " + std::to_string(size) + " bytes, shorter than the 512-byte C3D header");
     }
     uint8_t probe[2];
     MIMIC_RETURN_IF_ERROR(source_.ReadAt(0, probe));
@@ -95,20 +94,22 @@ class LayoutParser {
     const uint64_t base = info().base_offset;
     const int block = header_[0];
     if (block < 2) {
-      return Error(base, "parameter section pointer is block " + std::to_string(block) +
-                             ", which would overlap the header");
+      return Error(
+          base,
+          "parameter section pointer is block " + std::to_string(block) + ", which would overlap the header");
     }
     parameter_offset_ = base + uint64_t(block - 1) * kBlockBytes;
     if (parameter_offset_ + 4 > info().file_size) {
-      return Error(base, "parameter section pointer (block " + std::to_string(block) +
-                             ", byte " + std::to_string(parameter_offset_) + ") is past end of file");
+      return Error(base,
+                   "parameter section pointer (block " + std::to_string(block) + ", byte " +
+                       std::to_string(parameter_offset_) + ") is past end of file");
     }
     uint8_t head[4];
     MIMIC_RETURN_IF_ERROR(source_.ReadAt(parameter_offset_, head));
     if (head[3] < 84 || head[3] > 86) {
-      return Error(parameter_offset_ + 3,
-                   "processor type " + std::to_string(head[3]) +
-                       " is not 84 (Intel), 85 (DEC) or 86 (SGI/MIPS)");
+      return Error(
+          parameter_offset_ + 3,
+          "processor type " + std::to_string(head[3]) + " is not 84 (Intel), 85 (DEC) or 86 (SGI/MIPS)");
     }
     info().processor = C3dProcessor(head[3]);
     info().parameter_block_count = head[2];
@@ -120,8 +121,7 @@ class LayoutParser {
     uint64_t extent = uint64_t(blocks) * kBlockBytes;
     if (parameter_offset_ + extent > info().file_size) {
       if (head[2] != 0) {
-        Warn("parameter section declares " + std::to_string(blocks) +
-             " blocks but the file ends first");
+        Warn("parameter section declares " + std::to_string(blocks) + " blocks but the file ends first");
       }
       extent = info().file_size - parameter_offset_;
     }
@@ -186,12 +186,11 @@ class LayoutParser {
     auto& groups = info().parameters.groups;
     for (auto& p : pending) {
       // Parameters may come before their group; group ids need not be contiguous.
-      auto it = std::find_if(groups.begin(), groups.end(),
-                             [&](const C3dGroup& g) { return g.id == p.group_id; });
+      auto it =
+          std::find_if(groups.begin(), groups.end(), [&](const C3dGroup& g) { return g.id == p.group_id; });
       if (it == groups.end()) {
-        Warn("parameter '" + p.parameter.name + "' at byte " +
-             std::to_string(p.parameter.file_offset) + " belongs to group " +
-             std::to_string(p.group_id) + ", which the file does not define");
+        Warn("parameter '" + p.parameter.name + "' at byte " + std::to_string(p.parameter.file_offset) +
+             " belongs to group " + std::to_string(p.group_id) + ", which the file does not define");
         C3dGroup& orphan = groups.emplace_back();
         orphan.id = p.group_id;
         orphan.name = "GROUP" + std::to_string(p.group_id);
@@ -207,7 +206,8 @@ class LayoutParser {
     return std::string(reinterpret_cast<const char*>(body.data() + at + 1), length);
   }
 
-  std::optional<C3dParameter> ParseParameter(std::span<const uint8_t> body, uint64_t record_offset,
+  std::optional<C3dParameter> ParseParameter(std::span<const uint8_t> body,
+                                             uint64_t record_offset,
                                              const std::string& name) {
     const std::string where = "parameter '" + name + "' at byte " + std::to_string(record_offset);
     if (body.size() < 2) {
@@ -304,8 +304,8 @@ class LayoutParser {
     if (const auto* used = Param("POINT", "USED")) {
       if (auto v = used->Count()) {
         if (*v > kMaxCount) {
-          return Error(used->file_offset, "POINT:USED is " + std::to_string(*v) +
-                                              ", more points than a C3D count word holds");
+          return Error(used->file_offset,
+                       "POINT:USED is " + std::to_string(*v) + ", more points than a C3D count word holds");
         }
         if (int(*v) != hd.point_count) {
           Warn("POINT:USED is " + std::to_string(*v) + " but the header says " +
@@ -362,8 +362,8 @@ class LayoutParser {
 
     auto labels = params.ConcatenatedStrings("POINT", "LABELS");
     if (labels.size() < size_t(in.points_used)) {
-      Warn("POINT:LABELS names " + std::to_string(labels.size()) + " of " +
-           std::to_string(in.points_used) + " points; the rest are named M<index>");
+      Warn("POINT:LABELS names " + std::to_string(labels.size()) + " of " + std::to_string(in.points_used) +
+           " points; the rest are named M<index>");
       for (size_t i = labels.size(); i < size_t(in.points_used); ++i) {
         char name[32];
         std::snprintf(name, sizeof name, "M%03zu", i + 1);
@@ -388,8 +388,8 @@ class LayoutParser {
     if (const auto* p = Param("ANALOG", "USED")) {
       const uint32_t v = p->Count().value_or(0);
       if (v > kMaxCount) {
-        return Error(p->file_offset, "ANALOG:USED is " + std::to_string(v) +
-                                         ", more channels than a C3D count word holds");
+        return Error(p->file_offset,
+                     "ANALOG:USED is " + std::to_string(v) + ", more channels than a C3D count word holds");
       }
       used = int(v);
     }
@@ -404,9 +404,8 @@ class LayoutParser {
         Warn("ANALOG:RATE is not a whole multiple of POINT:RATE");
       }
       if (rounded != per_frame && per_frame != 0) {
-        Warn("analog samples per frame: ANALOG:RATE / POINT:RATE gives " +
-             std::to_string(rounded) + ", the header " + std::to_string(per_frame) +
-             "; using the parameters");
+        Warn("analog samples per frame: ANALOG:RATE / POINT:RATE gives " + std::to_string(rounded) +
+             ", the header " + std::to_string(per_frame) + "; using the parameters");
       }
       per_frame = int(rounded);
     } else if (used > 0) {
@@ -487,9 +486,10 @@ class LayoutParser {
     }
     const uint64_t parameter_block = uint64_t(hd.parameter_block);
     if (block <= parameter_block) {
-      return Error(block_offset, "data section pointer (block " + std::to_string(block) +
-                                     ") does not lie after the parameter section (block " +
-                                     std::to_string(parameter_block) + ")");
+      return Error(block_offset,
+                   "data section pointer (block " + std::to_string(block) +
+                       ") does not lie after the parameter section (block " +
+                       std::to_string(parameter_block) + ")");
     }
     in.data_offset = in.base_offset + (block - 1) * kBlockBytes;
 
@@ -518,7 +518,8 @@ class LayoutParser {
     in.declared_frames = *declared;
 
     session().first_frame_number = hd.first_frame;
-    if (const auto* start = Param("TRIAL", "ACTUAL_START_FIELD"); start != nullptr && hd.first_frame == 65535) {
+    if (const auto* start = Param("TRIAL", "ACTUAL_START_FIELD");
+        start != nullptr && hd.first_frame == 65535) {
       session().first_frame_number =
           int64_t(start->Count(0).value_or(0)) | int64_t(start->Count(1).value_or(0)) << 16;
     }
@@ -527,9 +528,8 @@ class LayoutParser {
       if (in.declared_frames > 0) Warn("frames hold neither points nor analog data; no frames read");
       in.frames_present = 0;
     } else {
-      in.frames_present = in.data_offset >= in.file_size
-                              ? 0
-                              : int64_t((in.file_size - in.data_offset) / in.frame_bytes);
+      in.frames_present =
+          in.data_offset >= in.file_size ? 0 : int64_t((in.file_size - in.data_offset) / in.frame_bytes);
     }
     in.frame_count = std::min(in.declared_frames, in.frames_present);
     if (in.frames_present < in.declared_frames && in.frame_bytes > 0) {
@@ -602,8 +602,8 @@ struct FrameFormat {
 // Decodes `count` consecutive frames from `src` into point and analog storage. Templated on the
 // processor's word format and the storage so the inner loop has no branches on either.
 template <typename Words, bool kFloat>
-void DecodeFramesImpl(const FrameFormat& fmt, const uint8_t* src, int64_t count,
-                      MarkerPoint* points, float* analog) {
+void DecodeFramesImpl(
+    const FrameFormat& fmt, const uint8_t* src, int64_t count, MarkerPoint* points, float* analog) {
   constexpr size_t kWord = kFloat ? 4 : 2;
   for (int64_t f = 0; f < count; ++f) {
     MarkerPoint* frame_points = points + size_t(f) * fmt.points;
@@ -652,8 +652,8 @@ void DecodeFramesImpl(const FrameFormat& fmt, const uint8_t* src, int64_t count,
   }
 }
 
-void DecodeFrames(const C3dFileInfo& in, const uint8_t* src, int64_t count, MarkerPoint* points,
-                  float* analog) {
+void DecodeFrames(
+    const C3dFileInfo& in, const uint8_t* src, int64_t count, MarkerPoint* points, float* analog) {
   const FrameFormat fmt{size_t(in.points_used),
                         size_t(in.analog_channels) * size_t(in.analog_samples_per_frame),
                         in.point_scale * in.unit_to_mm,
@@ -691,7 +691,10 @@ Result<C3dTake> ReadAll(ByteSource& source, std::string name) {
       const int64_t count = std::min(chunk_frames, in.frame_count - first);
       const std::span<uint8_t> bytes(buffer.data(), size_t(count) * in.frame_bytes);
       MIMIC_RETURN_IF_ERROR(source.ReadAt(in.data_offset + uint64_t(first) * in.frame_bytes, bytes));
-      DecodeFrames(in, bytes.data(), count, session.Frame(first).data(),
+      DecodeFrames(in,
+                   bytes.data(),
+                   count,
+                   session.Frame(first).data(),
                    session.analog.raw.data() + size_t(first) * analog_per_frame);
     }
   }
@@ -729,8 +732,8 @@ C3dFrameReader::~C3dFrameReader() = default;
 
 Status C3dFrameReader::Read(int64_t index, LabeledFrame* frame, std::vector<float>* analog_raw) {
   if (index < 0 || index >= info_.frame_count) {
-    return InvalidArgument(info_.source + ": frame index " + std::to_string(index) +
-                           " is outside 0.." + std::to_string(info_.frame_count - 1));
+    return InvalidArgument(info_.source + ": frame index " + std::to_string(index) + " is outside 0.." +
+                           std::to_string(info_.frame_count - 1));
   }
   if (index < buffer_first_frame_ || index >= buffer_first_frame_ + buffer_frames_) {
     // Read ahead a chunk so sequential replay costs one system call per chunk, not per frame.
@@ -751,8 +754,11 @@ Status C3dFrameReader::Read(int64_t index, LabeledFrame* frame, std::vector<floa
   analog_scratch_.resize(analog_values);
   std::vector<float>& analog = analog_raw != nullptr ? *analog_raw : analog_scratch_;
   analog.resize(analog_values);
-  DecodeFrames(info_, buffer_.data() + size_t(index - buffer_first_frame_) * info_.frame_bytes, 1,
-               frame->markers.data(), analog.data());
+  DecodeFrames(info_,
+               buffer_.data() + size_t(index - buffer_first_frame_) * info_.frame_bytes,
+               1,
+               frame->markers.data(),
+               analog.data());
   return Status::Ok();
 }
 

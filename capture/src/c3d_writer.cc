@@ -27,14 +27,17 @@ void PutF32(uint8_t* p, float f) { std::memcpy(p, &f, 4); }  // Intel is little-
 
 // Splits values into NAME, NAME2, NAME3... of at most 255 entries each, the C3D convention for
 // more than 255 labels.
-void SetSplitStrings(C3dParameters* params, std::string_view group, std::string_view name,
-                     const std::vector<std::string>& values, const std::string& description) {
+void SetSplitStrings(C3dParameters* params,
+                     std::string_view group,
+                     std::string_view name,
+                     const std::vector<std::string>& values,
+                     const std::string& description) {
   size_t part = 1;
   for (size_t at = 0; at == 0 || at < values.size(); at += kMaxEntriesPerParameter, ++part) {
     const auto end = values.begin() + long(std::min(values.size(), at + kMaxEntriesPerParameter));
     std::vector<std::string> chunk(values.begin() + long(at), end);
-    C3dParameter p = C3dParameter::Chars(part == 1 ? std::string(name) : std::string(name) + std::to_string(part),
-                                         chunk, description);
+    C3dParameter p = C3dParameter::Chars(
+        part == 1 ? std::string(name) : std::string(name) + std::to_string(part), chunk, description);
     // A char array of n entries keeps two dimensions even when n is 1, so readers see a list.
     if (p.dimensions.size() == 1) p.dimensions.push_back(1);
     params->Set(group, std::move(p));
@@ -42,14 +45,18 @@ void SetSplitStrings(C3dParameters* params, std::string_view group, std::string_
   }
 }
 
-void SetSplitFloats(C3dParameters* params, std::string_view group, std::string_view name,
-                    const std::vector<float>& values, const std::string& description) {
+void SetSplitFloats(C3dParameters* params,
+                    std::string_view group,
+                    std::string_view name,
+                    const std::vector<float>& values,
+                    const std::string& description) {
   size_t part = 1;
   for (size_t at = 0; at == 0 || at < values.size(); at += kMaxEntriesPerParameter, ++part) {
     const auto end = values.begin() + long(std::min(values.size(), at + kMaxEntriesPerParameter));
-    params->Set(group, C3dParameter::Floats(part == 1 ? std::string(name) : std::string(name) + std::to_string(part),
-                                            std::vector<float>(values.begin() + long(at), end),
-                                            description));
+    params->Set(group,
+                C3dParameter::Floats(part == 1 ? std::string(name) : std::string(name) + std::to_string(part),
+                                     std::vector<float>(values.begin() + long(at), end),
+                                     description));
     if (values.empty()) break;
   }
 }
@@ -95,12 +102,15 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
     if (C3dNameEquals(g.name, "TRIAL")) return 2;
     return 3;
   };
-  std::stable_sort(params.groups.begin(), params.groups.end(),
-                   [&](const C3dGroup& a, const C3dGroup& b) { return rank(a) < rank(b); });
+  std::stable_sort(params.groups.begin(), params.groups.end(), [&](const C3dGroup& a, const C3dGroup& b) {
+    return rank(a) < rank(b);
+  });
   for (size_t i = 0; i < params.groups.size(); ++i) params.groups[i].id = int(i + 1);
 
   params.Set("POINT", C3dParameter::Int16("USED", int(s.labels.size()), "Number of points"));
-  params.Set("POINT", C3dParameter::Float("SCALE", float(-scale), "Negative: float storage; |scale| is the residual unit"));
+  params.Set(
+      "POINT",
+      C3dParameter::Float("SCALE", float(-scale), "Negative: float storage; |scale| is the residual unit"));
   params.Set("POINT", C3dParameter::Float("RATE", float(s.point_rate_hz), "Frames per second"));
   params.Set("POINT", C3dParameter::Int16("DATA_START", 0, "First block of the data section"));
   params.Set("POINT", C3dParameter::Int16("FRAMES", 0, "Frames; 65535 means see LONG_FRAMES"));
@@ -111,7 +121,9 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
 
   const AnalogData& a = s.analog;
   params.Set("ANALOG", C3dParameter::Int16("USED", int(a.channels.size()), "Analog channels"));
-  params.Set("ANALOG", C3dParameter::Float("RATE", float(a.channels.empty() ? 0.0 : a.rate_hz), "Analog samples per second"));
+  params.Set(
+      "ANALOG",
+      C3dParameter::Float("RATE", float(a.channels.empty() ? 0.0 : a.rate_hz), "Analog samples per second"));
   params.Set("ANALOG", C3dParameter::Float("GEN_SCALE", float(a.gen_scale)));
   params.Set("ANALOG", C3dParameter::Chars("FORMAT", {"SIGNED"}));
   if (!a.channels.empty()) {
@@ -124,8 +136,8 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
       units.push_back(c.unit);
       scales.push_back(float(c.scale));
       offsets.push_back(float(c.offset));
-      integral_offsets = integral_offsets && c.offset == std::round(c.offset) &&
-                         c.offset >= -32768.0 && c.offset <= 32767.0;
+      integral_offsets =
+          integral_offsets && c.offset == std::round(c.offset) && c.offset >= -32768.0 && c.offset <= 32767.0;
     }
     SetSplitStrings(&params, "ANALOG", "LABELS", labels, "Channel labels");
     SetSplitStrings(&params, "ANALOG", "DESCRIPTIONS", descriptions, "");
@@ -138,14 +150,17 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
         for (size_t i = at; i < std::min(offsets.size(), at + kMaxEntriesPerParameter); ++i) {
           chunk.push_back(int(offsets[i]));
         }
-        params.Set("ANALOG", C3dParameter::Int16s(part == 1 ? "OFFSET" : "OFFSET" + std::to_string(part), chunk));
+        params.Set("ANALOG",
+                   C3dParameter::Int16s(part == 1 ? "OFFSET" : "OFFSET" + std::to_string(part), chunk));
       }
     } else {
       SetSplitFloats(&params, "ANALOG", "OFFSET", offsets, "");
     }
   }
-  params.Set("TRIAL", C3dParameter::Int16s("ACTUAL_START_FIELD", {0, 0}, "First frame number, two 16-bit words"));
-  params.Set("TRIAL", C3dParameter::Int16s("ACTUAL_END_FIELD", {0, 0}, "Last frame number, two 16-bit words"));
+  params.Set("TRIAL",
+             C3dParameter::Int16s("ACTUAL_START_FIELD", {0, 0}, "First frame number, two 16-bit words"));
+  params.Set("TRIAL",
+             C3dParameter::Int16s("ACTUAL_END_FIELD", {0, 0}, "Last frame number, two 16-bit words"));
 
   if (!s.events.empty()) {
     std::vector<std::string> labels, contexts, descriptions;
@@ -179,7 +194,7 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
 }
 
 struct EncodedParameters {
-  std::vector<uint8_t> bytes;  // the records, starting after the 4-byte section header
+  std::vector<uint8_t> bytes;             // the records, starting after the 4-byte section header
   std::map<std::string, size_t> data_at;  // "GROUP:NAME" -> offset of its data in `bytes`
 };
 
@@ -509,7 +524,8 @@ Status C3dStreamWriter::Close() {
       section[2] = uint8_t(parameter_blocks_);
       section[3] = uint8_t(C3dProcessor::kIntel);
       std::memcpy(section.data() + 4, encoded.bytes.data(), encoded.bytes.size());
-      if (::pwrite(fd_.value, section.data(), section.size(), off_t(kBlockBytes)) != ssize_t(section.size())) {
+      if (::pwrite(fd_.value, section.data(), section.size(), off_t(kBlockBytes)) !=
+          ssize_t(section.size())) {
         status = IoError(Errno("parameter update failed", partial_path_));
       }
       frames_at_ = kBlockBytes + 4 + encoded.data_at.at("POINT:FRAMES");
@@ -529,7 +545,8 @@ Status C3dStreamWriter::Close() {
   }
   std::error_code ec;
   std::filesystem::rename(partial_path_, path_, ec);
-  if (ec) return IoError(partial_path_.string() + ": cannot rename to " + path_.string() + ": " + ec.message());
+  if (ec)
+    return IoError(partial_path_.string() + ": cannot rename to " + path_.string() + ": " + ec.message());
   return Status::Ok();
 }
 
@@ -546,8 +563,9 @@ Status WriteC3d(const std::filesystem::path& path, const Session& session, const
   const size_t analog_values = session.analog.SamplesPerFrameAllChannels();
   for (int64_t f = 0; f < session.frame_count(); ++f) {
     const std::span<const float> analog =
-        analog_values == 0 ? std::span<const float>()
-                           : std::span<const float>(session.analog.raw.data() + size_t(f) * analog_values, analog_values);
+        analog_values == 0
+            ? std::span<const float>()
+            : std::span<const float>(session.analog.raw.data() + size_t(f) * analog_values, analog_values);
     Status s = writer->AppendMarkers(session.Frame(f), analog);
     if (!s.ok()) return s;
   }

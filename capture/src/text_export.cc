@@ -22,7 +22,10 @@ class TextFile {
   TextFile& operator=(const TextFile&) = delete;
 
   bool is_open() const { return file_ != nullptr; }
-  void Put(std::string_view s) { buffer_.append(s); MaybeDrain(); }
+  void Put(std::string_view s) {
+    buffer_.append(s);
+    MaybeDrain();
+  }
   void Put(char c) { buffer_.push_back(c); }
   void Number(double v) {
     char tmp[32];
@@ -81,7 +84,8 @@ Status WriteTrc(const std::filesystem::path& path, const Session& session) {
   out.Put("PathFileType\t4\t(X/Y/Z)\t");
   out.Put(path.filename().string());
   out.EndLine();
-  out.Put("DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames");
+  out.Put(
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames");
   out.EndLine();
   for (int i = 0; i < 2; ++i) {
     out.Number(session.point_rate_hz);

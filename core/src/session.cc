@@ -47,22 +47,21 @@ Session Session::WithoutFrames() const {
 
 Status Session::Validate() const {
   if (!(point_rate_hz > 0.0) || !std::isfinite(point_rate_hz)) {
-    return InvalidArgument("session: point rate must be positive, got " +
-                           std::to_string(point_rate_hz));
+    return InvalidArgument("session: point rate must be positive, got " + std::to_string(point_rate_hz));
   }
   if (markers_.size() != size_t(frame_count_) * labels.size()) {
-    return FailedPrecondition("session: marker storage does not match frames x labels; call "
-                              "ResizeFrames after changing labels");
+    return FailedPrecondition(
+        "session: marker storage does not match frames x labels; call "
+        "ResizeFrames after changing labels");
   }
   if (!descriptions.empty() && descriptions.size() != labels.size()) {
-    return InvalidArgument("session: " + std::to_string(descriptions.size()) +
-                           " descriptions for " + std::to_string(labels.size()) + " labels");
+    return InvalidArgument("session: " + std::to_string(descriptions.size()) + " descriptions for " +
+                           std::to_string(labels.size()) + " labels");
   }
   const size_t analog_expected = size_t(frame_count_) * analog.SamplesPerFrameAllChannels();
   if (analog.raw.size() != analog_expected) {
     return InvalidArgument("session: analog holds " + std::to_string(analog.raw.size()) +
-                           " samples, frames x subframes x channels is " +
-                           std::to_string(analog_expected));
+                           " samples, frames x subframes x channels is " + std::to_string(analog_expected));
   }
   if (!analog.channels.empty() && !(analog.rate_hz > 0.0)) {
     return InvalidArgument("session: analog channels need a positive analog rate");

@@ -1,12 +1,11 @@
 // The `mimic` command line, run as a user runs it.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdio>
 #include <fstream>
-#include <string>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "mimic/capture/c3d_reader.h"
 #include "support/temp_dir.h"
@@ -83,7 +82,8 @@ TEST(MimicCli, ConvertWritesEachFormat) {
   ASSERT_TRUE(back.ok());
   EXPECT_EQ(back->session.frame_count(), 151);
   EXPECT_EQ(back->session.events.size(), 8u);
-  const CliRun bad = Mimic("convert " + Sample("motionanalysis_cortex_Walk1") + " " + (dir / "walk.xyz").string());
+  const CliRun bad =
+      Mimic("convert " + Sample("motionanalysis_cortex_Walk1") + " " + (dir / "walk.xyz").string());
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.output.find("unknown output format"), std::string::npos);
 }

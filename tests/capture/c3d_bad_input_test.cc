@@ -2,6 +2,9 @@
 // in memory, and random buffers. A malformed file gives an error naming the file and the byte at
 // fault; a cut inside the data gives the complete frames and a warning. Nothing may crash, hang
 // or allocate more than the file warrants.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
@@ -14,9 +17,6 @@
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "mimic/capture/c3d_reader.h"
 #include "support/temp_dir.h"
@@ -133,8 +133,9 @@ void RetypeAsFloat(Bytes& b, const RecordAt& at, float value, C3dProcessor proce
 }
 
 bool HasWarning(const C3dFileInfo& info, std::string_view fragment) {
-  return std::any_of(info.warnings.begin(), info.warnings.end(),
-                     [&](const std::string& w) { return w.find(fragment) != std::string::npos; });
+  return std::any_of(info.warnings.begin(), info.warnings.end(), [&](const std::string& w) {
+    return w.find(fragment) != std::string::npos;
+  });
 }
 
 std::string Warnings(const C3dFileInfo& info) {
@@ -144,7 +145,9 @@ std::string Warnings(const C3dFileInfo& info) {
 }
 
 // A DataLoss error of the form "<name>: byte <offset>: ...<what>...".
-void ExpectErrorAt(const Result<C3dTake>& r, const std::string& name, uint64_t offset,
+void ExpectErrorAt(const Result<C3dTake>& r,
+                   const std::string& name,
+                   uint64_t offset,
                    std::string_view what) {
   ASSERT_FALSE(r.ok()) << "expected an error at byte " << offset << " about '" << what << "'";
   EXPECT_EQ(r.status().code(), StatusCode::kDataLoss);
@@ -169,15 +172,14 @@ void ExpectWellFormed(const Result<C3dTake>& r, const std::string& name, size_t 
   }
   EXPECT_EQ(s.frame_count(), in.frame_count);
   EXPECT_EQ(s.labels.size(), size_t(in.points_used));
-  EXPECT_EQ(s.analog.raw.size(), size_t(in.frame_count) * size_t(in.analog_channels) *
-                                     size_t(in.analog_samples_per_frame));
+  EXPECT_EQ(s.analog.raw.size(),
+            size_t(in.frame_count) * size_t(in.analog_channels) * size_t(in.analog_samples_per_frame));
 }
 
 bool SameSample(const MarkerPoint& a, const MarkerPoint& b) {
   if (a.valid != b.valid) return false;
   if (!a.valid) return true;
-  return a.position_mm == b.position_mm && a.residual_mm == b.residual_mm &&
-         a.camera_mask == b.camera_mask;
+  return a.position_mm == b.position_mm && a.residual_mm == b.residual_mm && a.camera_mask == b.camera_mask;
 }
 
 TEST(C3dBadInput, ShorterThanTheHeaderIsAnError) {
@@ -186,7 +188,9 @@ TEST(C3dBadInput, ShorterThanTheHeaderIsAnError) {
   for (size_t n : {size_t(0), size_t(1), size_t(2), size_t(100), size_t(256), size_t(511)}) {
     SCOPED_TRACE(n);
     const Bytes cut(intact.begin(), intact.begin() + long(n));
-    ExpectErrorAt(Read(cut, "short.c3d"), "short.c3d", 0,
+    ExpectErrorAt(Read(cut, "short.c3d"),
+                  "short.c3d",
+                  0,
                   "file is " + std::to_string(n) + " bytes, shorter than the 512-byte C3D header");
   }
 }
@@ -249,8 +253,9 @@ TEST(C3dBadInput, TruncatedDataKeepsCompleteFrames) {
         EXPECT_EQ(r->info.declared_frames, full.declared_frames);
         EXPECT_EQ(r->info.frames_present, keep);
         ASSERT_EQ(r->session.frame_count(), keep);
-        EXPECT_TRUE(HasWarning(r->info, std::to_string(full.declared_frames) + " frames declared, " +
-                                            std::to_string(keep) + " complete frames present"))
+        EXPECT_TRUE(HasWarning(r->info,
+                               std::to_string(full.declared_frames) + " frames declared, " +
+                                   std::to_string(keep) + " complete frames present"))
             << Warnings(r->info);
         int64_t differing = 0;
         for (int64_t f = 0; f < keep; ++f) {
@@ -261,8 +266,10 @@ TEST(C3dBadInput, TruncatedDataKeepsCompleteFrames) {
         EXPECT_EQ(differing, 0);
         const auto& raw = r->session.analog.raw;
         ASSERT_EQ(raw.size(), size_t(keep) * analog_per_frame);
-        EXPECT_TRUE(std::equal(raw.begin(), raw.end(), whole->session.analog.raw.begin(),
-                               [](float a, float b) { return std::memcmp(&a, &b, 4) == 0; }));
+        EXPECT_TRUE(
+            std::equal(raw.begin(), raw.end(), whole->session.analog.raw.begin(), [](float a, float b) {
+              return std::memcmp(&a, &b, 4) == 0;
+            }));
       }
     }
   }
@@ -334,7 +341,9 @@ TEST(C3dBadInput, ParameterPointerPastEndOfFileIsAnError) {
   for (uint8_t block : {uint8_t(17), uint8_t(100), uint8_t(255)}) {
     SCOPED_TRACE(int(block));
     b[0] = block;
-    ExpectErrorAt(Read(b, "pointer.c3d"), "pointer.c3d", 0,
+    ExpectErrorAt(Read(b, "pointer.c3d"),
+                  "pointer.c3d",
+                  0,
                   "parameter section pointer (block " + std::to_string(block) + ", byte " +
                       std::to_string((block - 1) * 512) + ") is past end of file");
   }
@@ -346,9 +355,11 @@ TEST(C3dBadInput, ParameterPointerIntoTheHeaderIsAnError) {
   for (uint8_t block : {uint8_t(0), uint8_t(1)}) {
     b[0] = block;
     // Block 0 makes byte 0 zero: the reader must not take it for leading padding either.
-    ExpectErrorAt(Read(b, "pointer.c3d"), "pointer.c3d", 0,
-                  "parameter section pointer is block " + std::to_string(block) +
-                      ", which would overlap the header");
+    ExpectErrorAt(
+        Read(b, "pointer.c3d"),
+        "pointer.c3d",
+        0,
+        "parameter section pointer is block " + std::to_string(block) + ", which would overlap the header");
   }
 }
 
@@ -358,7 +369,9 @@ TEST(C3dBadInput, BadProcessorByteNamesItsOffset) {
   const size_t at = ParameterSection(b) + 3;
   for (uint8_t processor : {uint8_t(0), uint8_t(83), uint8_t(87), uint8_t(255)}) {
     b[at] = processor;
-    ExpectErrorAt(Read(b, "processor.c3d"), "processor.c3d", at,
+    ExpectErrorAt(Read(b, "processor.c3d"),
+                  "processor.c3d",
+                  at,
                   "processor type " + std::to_string(processor) + " is not 84");
   }
 }
@@ -373,8 +386,8 @@ TEST(C3dBadInput, NextOffsetsThatWouldLoopBackEndTheWalk) {
     ASSERT_FALSE(intact.empty());
     const size_t first = ParameterSection(intact) + 4;
     const size_t next_at = first + 2 + size_t(std::abs(int(int8_t(intact[first]))));
-    for (uint16_t to_next : {uint16_t(1), uint16_t(0x8000), uint16_t(0xFFFC), uint16_t(0xFFFE),
-                             uint16_t(0xFFFF)}) {
+    for (uint16_t to_next :
+         {uint16_t(1), uint16_t(0x8000), uint16_t(0xFFFC), uint16_t(0xFFFE), uint16_t(0xFFFF)}) {
       SCOPED_TRACE(to_next);
       Bytes b = intact;
       PutWord(b, next_at, to_next, sample.processor);
@@ -398,9 +411,10 @@ TEST(C3dBadInput, NextOffsetPastTheSectionStopsThere) {
   PutWord(b, used->next, 0xF000, C3dProcessor::kIntel);
   auto r = Read(b);
   ASSERT_TRUE(r.ok()) << r.status().ToString();
-  EXPECT_TRUE(HasWarning(r->info, "parameter record 'USED' at byte " + std::to_string(used->record) +
-                                      " has a next-offset of 61440, past the end of the parameter "
-                                      "section; stopped there"))
+  EXPECT_TRUE(HasWarning(r->info,
+                         "parameter record 'USED' at byte " + std::to_string(used->record) +
+                             " has a next-offset of 61440, past the end of the parameter "
+                             "section; stopped there"))
       << Warnings(r->info);
   // The record itself is kept: its body is cut at the section end, not dropped.
   EXPECT_NE(r->info.parameters.Find("POINT", "USED"), nullptr);
@@ -418,8 +432,9 @@ TEST(C3dBadInput, ParameterClaimingMoreDataThanItsRecordIsSkipped) {
     b[labels->dims + 2] = 0xFF;
     auto r = Read(b);
     ASSERT_TRUE(r.ok()) << r.status().ToString();
-    EXPECT_TRUE(HasWarning(r->info, "parameter 'LABELS' at byte " + std::to_string(labels->record) +
-                                        " declares more data than its record holds; skipped"))
+    EXPECT_TRUE(HasWarning(r->info,
+                           "parameter 'LABELS' at byte " + std::to_string(labels->record) +
+                               " declares more data than its record holds; skipped"))
         << Warnings(r->info);
     ASSERT_FALSE(r->session.labels.empty());
     EXPECT_EQ(r->session.labels[0], "M001");
@@ -436,9 +451,9 @@ TEST(C3dBadInput, TooManyDimensionsIsSkipped) {
     b[labels->dims] = dims;
     auto r = Read(b);
     ASSERT_TRUE(r.ok()) << r.status().ToString();
-    EXPECT_TRUE(HasWarning(r->info, "parameter 'LABELS' at byte " + std::to_string(labels->record) +
-                                        " has " + std::to_string(dims) +
-                                        " dimensions that do not fit; skipped"))
+    EXPECT_TRUE(HasWarning(r->info,
+                           "parameter 'LABELS' at byte " + std::to_string(labels->record) + " has " +
+                               std::to_string(dims) + " dimensions that do not fit; skipped"))
         << Warnings(r->info);
     EXPECT_EQ(r->info.frame_count, 3000);
   }
@@ -516,9 +531,11 @@ TEST(C3dBadInput, PointUsedBeyondAnyCountIsAnError) {
       SCOPED_TRACE(count);
       Bytes b = intact;
       ASSERT_NO_FATAL_FAILURE(RetypeAsFloat(b, *used, count, sample.processor));
-      ExpectErrorAt(Read(b), "bad.c3d", used->record,
-                    "POINT:USED is " + std::to_string(uint32_t(count)) +
-                        ", more points than a C3D count word holds");
+      ExpectErrorAt(
+          Read(b),
+          "bad.c3d",
+          used->record,
+          "POINT:USED is " + std::to_string(uint32_t(count)) + ", more points than a C3D count word holds");
     }
   }
 }
@@ -547,9 +564,11 @@ TEST(C3dBadInput, AnalogUsedBeyondAnyCountIsAnError) {
   for (float count : {65536.0f, 3e9f}) {
     Bytes b = intact;
     ASSERT_NO_FATAL_FAILURE(RetypeAsFloat(b, *used, count, C3dProcessor::kIntel));
-    ExpectErrorAt(Read(b), "bad.c3d", used->record,
-                  "ANALOG:USED is " + std::to_string(uint32_t(count)) +
-                      ", more channels than a C3D count word holds");
+    ExpectErrorAt(
+        Read(b),
+        "bad.c3d",
+        used->record,
+        "ANALOG:USED is " + std::to_string(uint32_t(count)) + ", more channels than a C3D count word holds");
   }
 }
 
@@ -593,8 +612,7 @@ TEST(C3dBadInput, NonFinitePointScaleNamesItsByte) {
     for (float value : {kNaN, kInf, -kInf}) {
       Bytes b = intact;
       PutFloat(b, scale->data, value, sample.processor);
-      ExpectErrorAt(Read(b, "scale.c3d"), "scale.c3d", scale->record,
-                    "POINT:SCALE is not a finite number");
+      ExpectErrorAt(Read(b, "scale.c3d"), "scale.c3d", scale->record, "POINT:SCALE is not a finite number");
     }
     // Without the parameter the header's scale (word 7, byte 12) is used, and checked the same.
     Bytes b = intact;
@@ -659,7 +677,9 @@ TEST(C3dBadInput, DataStartBeforeTheParametersIsAnError) {
     for (uint16_t block : {uint16_t(1), uint16_t(intact[0])}) {
       Bytes b = intact;
       PutWord(b, HeaderWord(9), block, sample.processor);
-      ExpectErrorAt(Read(b, "start.c3d"), "start.c3d", 16,
+      ExpectErrorAt(Read(b, "start.c3d"),
+                    "start.c3d",
+                    16,
                     "data section pointer (block " + std::to_string(block) +
                         ") does not lie after the parameter section (block 2)");
     }
@@ -669,7 +689,9 @@ TEST(C3dBadInput, DataStartBeforeTheParametersIsAnError) {
     Bytes b = intact;
     PutWord(b, HeaderWord(9), 0, sample.processor);
     PutWord(b, start->data, 1, sample.processor);
-    ExpectErrorAt(Read(b, "start.c3d"), "start.c3d", start->record,
+    ExpectErrorAt(Read(b, "start.c3d"),
+                  "start.c3d",
+                  start->record,
                   "data section pointer (block 1) does not lie after the parameter section");
   }
 }

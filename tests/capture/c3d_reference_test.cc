@@ -1,17 +1,16 @@
 // The reader against reference dumps made by two independent readers, for every real sample file:
 // header, parameters, labels, counts, sampled frames and SHA-256 hashes of all point, residual
 // and analog values (conventions in tests/data/c3d/SOURCES.md).
+#include <gtest/gtest.h>
 #include <openssl/evp.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "mimic/capture/c3d_reader.h"
 #include "support/sample_files.h"
@@ -102,9 +101,10 @@ TEST_P(C3dReference, LayoutMatches) {
   const C3dFileInfo& in = take_.info;
   const Session& s = take_.session;
   EXPECT_EQ(in.file_size, ref_["file_size_bytes"].get<uint64_t>());
-  EXPECT_EQ(C3dProcessorName(in.processor), std::string(ref_["processor_type"] == "MIPS" ? "SGI/MIPS"
-                                                       : ref_["processor_type"] == "DEC" ? "DEC"
-                                                                                       : "Intel"));
+  EXPECT_EQ(C3dProcessorName(in.processor),
+            std::string(ref_["processor_type"] == "MIPS"  ? "SGI/MIPS"
+                        : ref_["processor_type"] == "DEC" ? "DEC"
+                                                          : "Intel"));
   EXPECT_EQ(int(in.processor), ref_["processor_type_byte"].get<int>());
   EXPECT_EQ(in.parameter_block_count, ref_["parameter_block_count"].get<int>());
   EXPECT_EQ(in.storage == C3dStorage::kFloat ? "float" : "int", ref_["storage"].get<std::string>());
@@ -247,7 +247,9 @@ TEST_P(C3dReference, AllSamplesHashMatch) {
   }
 }
 
-INSTANTIATE_TEST_SUITE_P(RealFiles, C3dReference, ::testing::ValuesIn(mimic::testing::C3dSamples()),
+INSTANTIATE_TEST_SUITE_P(RealFiles,
+                         C3dReference,
+                         ::testing::ValuesIn(mimic::testing::C3dSamples()),
                          [](const auto& p) { return mimic::testing::C3dSampleTestName(p.param); });
 
 }  // namespace

@@ -1,13 +1,12 @@
 #include "mimic/capture/c3d_writer.h"
 
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "mimic/capture/c3d_reader.h"
 #include "support/sample_files.h"
@@ -96,7 +95,9 @@ TEST_P(C3dRoundTrip, KeepsPointsAnalogAndEvents) {
   EXPECT_EQ(copy->info.parameters.Find("MANUFACTURER", "COMPANY")->Strings().at(0), "mimic");
 }
 
-INSTANTIATE_TEST_SUITE_P(RealFiles, C3dRoundTrip, ::testing::ValuesIn(mimic::testing::C3dSamples()),
+INSTANTIATE_TEST_SUITE_P(RealFiles,
+                         C3dRoundTrip,
+                         ::testing::ValuesIn(mimic::testing::C3dSamples()),
                          [](const auto& p) { return mimic::testing::C3dSampleTestName(p.param); });
 
 // A take whose marker i in frame f sits at (f, i, f + i) so any frame can be checked alone.
@@ -145,8 +146,8 @@ TEST(C3dStreamWriter, CutOffFileOpensWithEveryFlushedFrame) {
   const auto bytes = std::filesystem::file_size(dir / "crashed.c3d");
   const uint64_t data = crashed->info.data_offset;
   for (uint64_t cut = data; cut <= bytes; cut += 997) {
-    std::filesystem::copy_file(dir / "crashed.c3d", dir / "cut.c3d",
-                               std::filesystem::copy_options::overwrite_existing);
+    std::filesystem::copy_file(
+        dir / "crashed.c3d", dir / "cut.c3d", std::filesystem::copy_options::overwrite_existing);
     std::filesystem::resize_file(dir / "cut.c3d", cut);
     auto cut_take = ReadC3d(dir / "cut.c3d");
     ASSERT_TRUE(cut_take.ok()) << cut << ": " << cut_take.status().ToString();

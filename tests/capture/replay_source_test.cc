@@ -1,15 +1,17 @@
 #include "mimic/capture/replay_source.h"
 
-#include <chrono>
-
 #include <gtest/gtest.h>
+
+#include <chrono>
 
 #include "support/test_data.h"
 
 namespace mimic::capture {
 namespace {
 
-std::filesystem::path FacialTake() { return mimic::testing::TestDataDir() / "c3d" / "naturalpoint_Facial-Sing.c3d"; }
+std::filesystem::path FacialTake() {
+  return mimic::testing::TestDataDir() / "c3d" / "naturalpoint_Facial-Sing.c3d";
+}
 
 TEST(ReplaySource, DeliversEveryFrameAsStored) {
   auto take = ReadC3d(FacialTake());

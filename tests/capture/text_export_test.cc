@@ -1,11 +1,11 @@
 #include "mimic/capture/text_export.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "support/temp_dir.h"
 
@@ -49,12 +49,14 @@ TEST(WriteTrc, WritesOpenSimHeaderAndBlankMissingValues) {
   const auto lines = Lines(dir / "take.trc");
   ASSERT_EQ(lines.size(), 6u + 3u);
   EXPECT_EQ(lines[0], "PathFileType\t4\t(X/Y/Z)\ttake.trc");
-  EXPECT_EQ(Split(lines[2], '\t'), (std::vector<std::string>{"100", "100", "3", "2", "mm", "100", "11", "3"}));
+  EXPECT_EQ(Split(lines[2], '\t'),
+            (std::vector<std::string>{"100", "100", "3", "2", "mm", "100", "11", "3"}));
   EXPECT_EQ(lines[3], "Frame#\tTime\tLBRO\t\t\tchin,low\t\t");
   EXPECT_EQ(lines[4], "\t\tX1\tY1\tZ1\tX2\tY2\tZ2");
   EXPECT_EQ(lines[5], "");
   // Frame 11 is 0.1 s after frame number 1.
-  EXPECT_EQ(Split(lines[6], '\t'), (std::vector<std::string>{"11", "0.1", "1.5", "-2.25", "1000.125", "0.1", "0.2", "0.3"}));
+  EXPECT_EQ(Split(lines[6], '\t'),
+            (std::vector<std::string>{"11", "0.1", "1.5", "-2.25", "1000.125", "0.1", "0.2", "0.3"}));
   EXPECT_EQ(Split(lines[7], '\t'), (std::vector<std::string>{"12", "0.11", "1", "2", "3", "", "", ""}));
 }
 

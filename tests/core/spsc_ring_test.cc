@@ -1,9 +1,9 @@
 #include "mimic/core/spsc_ring.h"
 
+#include <gtest/gtest.h>
+
 #include <thread>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "mimic/core/marker_frame.h"
 

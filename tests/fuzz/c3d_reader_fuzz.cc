@@ -71,8 +71,8 @@ std::vector<Record> FindRecords(const uint8_t* data, size_t size, bool big_endia
     if (name_length == 0 || data[pos + 1] == 0) break;
     const size_t next = pos + 2 + size_t(name_length);
     if (next + 2 > size) break;
-    const size_t to_next = big_endian ? size_t(data[next] << 8 | data[next + 1])
-                                      : size_t(data[next] | data[next + 1] << 8);
+    const size_t to_next =
+        big_endian ? size_t(data[next] << 8 | data[next + 1]) : size_t(data[next] | data[next + 1] << 8);
     const size_t end = std::min(size, next + std::max<size_t>(to_next, 2));
     records.push_back({next, end});
     if (to_next < 2) break;
@@ -118,7 +118,14 @@ bool MutateParameter(uint8_t* data, size_t size, std::minstd_rand& rng) {
   static constexpr uint16_t kWords[] = {0, 1, 2, 0x7FFF, 0x8000, 0xFFFF};
   static constexpr float kFloats[] = {std::numeric_limits<float>::quiet_NaN(),
                                       std::numeric_limits<float>::infinity(),
-                                      -1.0f, 0.0f, 1e-30f, 65536.0f, 2147483648.0f, 3e9f, 1e30f, -1e30f};
+                                      -1.0f,
+                                      0.0f,
+                                      1e-30f,
+                                      65536.0f,
+                                      2147483648.0f,
+                                      3e9f,
+                                      1e30f,
+                                      -1e30f};
   switch (rng() % 6) {
     case 0:
       if (type >= r.end) return false;
@@ -140,9 +147,7 @@ bool MutateParameter(uint8_t* data, size_t size, std::minstd_rand& rng) {
       if (values + 4 > r.end) return false;
       PutFloat(data + values, Pick(rng, kFloats), big_endian);
       return true;
-    default:
-      PutWord(data + r.next, Pick(rng, kWords), big_endian);
-      return true;
+    default: PutWord(data + r.next, Pick(rng, kWords), big_endian); return true;
   }
 }
 

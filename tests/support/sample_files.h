@@ -54,10 +54,10 @@ inline std::string C3dSampleTestName(const C3dSample& s) {
   return n;
 }
 
-#define MIMIC_SKIP_IF_ABSENT(sample)                                                    \
-  if (::mimic::testing::C3dSampleFolder(sample).empty())                               \
-  GTEST_SKIP() << (sample).name                                                         \
-               << " is GPL-licensed test data kept outside the repository; set "        \
+#define MIMIC_SKIP_IF_ABSENT(sample)                                             \
+  if (::mimic::testing::C3dSampleFolder(sample).empty())                         \
+  GTEST_SKIP() << (sample).name                                                  \
+               << " is GPL-licensed test data kept outside the repository; set " \
                   "MIMIC_SHARED_C3D_DIR to the folder that holds it"
 
 }  // namespace mimic::testing

@@ -35,11 +35,12 @@ struct C3dParameter {
   // Character data with dimensions (length, n...): the n strings, trailing blanks and NULs removed.
   std::vector<std::string> Strings() const;
 
-  static C3dParameter Chars(std::string name, const std::vector<std::string>& values,
+  static C3dParameter Chars(std::string name,
+                            const std::vector<std::string>& values,
                             std::string description = {});
-  static C3dParameter Int16s(std::string name, const std::vector<int>& values,
-                             std::string description = {});
-  static C3dParameter Floats(std::string name, const std::vector<float>& values,
+  static C3dParameter Int16s(std::string name, const std::vector<int>& values, std::string description = {});
+  static C3dParameter Floats(std::string name,
+                             const std::vector<float>& values,
                              std::string description = {});
   static C3dParameter Int16(std::string name, int value, std::string description = {});
   static C3dParameter Float(std::string name, float value, std::string description = {});

@@ -65,10 +65,10 @@ struct C3dFileInfo {
   int points_used = 0;
   int analog_channels = 0;
   int analog_samples_per_frame = 0;
-  std::string point_units;   // as stored; positions are converted to mm when the unit is known
+  std::string point_units;  // as stored; positions are converted to mm when the unit is known
   double unit_to_mm = 1.0;
   bool analog_unsigned = false;  // ANALOG:FORMAT is UNSIGNED
-  uint64_t data_offset = 0;  // byte offset of frame 0
+  uint64_t data_offset = 0;      // byte offset of frame 0
   uint64_t frame_bytes = 0;
   int64_t declared_frames = 0;  // what the file claims
   int64_t frames_present = 0;   // complete frames actually in the file

@@ -44,7 +44,8 @@ struct C3dWriteOptions {
   Status Validate() const;
 };
 
-Status WriteC3d(const std::filesystem::path& path, const Session& session,
+Status WriteC3d(const std::filesystem::path& path,
+                const Session& session,
                 const C3dWriteOptions& options = {});
 
 // Not thread-safe: one writer thread owns it (the recorder's).
@@ -52,7 +53,8 @@ class C3dStreamWriter {
  public:
   // `layout` gives labels, rate, first frame number, analog set-up and initial events; its frames
   // are not written.
-  static Result<C3dStreamWriter> Create(const std::filesystem::path& path, const Session& layout,
+  static Result<C3dStreamWriter> Create(const std::filesystem::path& path,
+                                        const Session& layout,
                                         const C3dWriteOptions& options = {});
   C3dStreamWriter(C3dStreamWriter&&) noexcept;
   // No assignment: replacing an open writer would have to close its take behind the caller's back.

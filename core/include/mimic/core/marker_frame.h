@@ -2,11 +2,10 @@
 // them, and labeled frames once tracking has given each point an identity.
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <limits>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace mimic {
 

@@ -40,8 +40,8 @@ struct AnalogData {
 
   size_t SamplesPerFrameAllChannels() const { return size_t(samples_per_frame) * channels.size(); }
   double Value(int64_t frame, int subframe, size_t channel) const {
-    const float r = raw[size_t(frame) * SamplesPerFrameAllChannels() +
-                        size_t(subframe) * channels.size() + channel];
+    const float r =
+        raw[size_t(frame) * SamplesPerFrameAllChannels() + size_t(subframe) * channels.size() + channel];
     return ((double(r) - channels[channel].offset) * channels[channel].scale) * gen_scale;
   }
 };
@@ -90,9 +90,9 @@ class Session {
 // Where a marker has no data: runs of consecutive invalid frames.
 struct MarkerGaps {
   int64_t valid_frames = 0;
-  int64_t gap_count = 0;       // runs of missing frames, including at the start and end
+  int64_t gap_count = 0;  // runs of missing frames, including at the start and end
   int64_t missing_frames = 0;
-  int64_t longest_gap = 0;     // frames
+  int64_t longest_gap = 0;  // frames
 };
 
 std::vector<MarkerGaps> SummarizeGaps(const Session& session);

@@ -13,11 +13,11 @@ namespace mimic {
 
 enum class StatusCode {
   kOk,
-  kInvalidArgument,  // a caller passed a bad value (options, sizes)
-  kNotFound,         // a file, label or field does not exist
-  kIoError,          // the operating system refused a read or write
-  kDataLoss,         // input is malformed or cut short
-  kUnsupported,      // valid input that mimic does not handle
+  kInvalidArgument,     // a caller passed a bad value (options, sizes)
+  kNotFound,            // a file, label or field does not exist
+  kIoError,             // the operating system refused a read or write
+  kDataLoss,            // input is malformed or cut short
+  kUnsupported,         // valid input that mimic does not handle
   kFailedPrecondition,  // the object is not in a state that allows the call
 };
 
@@ -45,15 +45,13 @@ inline Status NotFound(std::string m) { return {StatusCode::kNotFound, std::move
 inline Status IoError(std::string m) { return {StatusCode::kIoError, std::move(m)}; }
 inline Status DataLoss(std::string m) { return {StatusCode::kDataLoss, std::move(m)}; }
 inline Status Unsupported(std::string m) { return {StatusCode::kUnsupported, std::move(m)}; }
-inline Status FailedPrecondition(std::string m) {
-  return {StatusCode::kFailedPrecondition, std::move(m)};
-}
+inline Status FailedPrecondition(std::string m) { return {StatusCode::kFailedPrecondition, std::move(m)}; }
 
 // A value or the Status that explains why there is none.
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : state_(std::move(value)) {}  // NOLINT: implicit by design, like std::expected
+  Result(T value) : state_(std::move(value)) {}        // NOLINT: implicit by design, like std::expected
   Result(Status status) : state_(std::move(status)) {  // NOLINT
     assert(!std::get<Status>(state_).ok() && "a Result needs a value or an error");
   }
@@ -78,8 +76,8 @@ class [[nodiscard]] Result {
 }  // namespace mimic
 
 // Returns early from the enclosing function when `expr` yields a non-ok Status.
-#define MIMIC_RETURN_IF_ERROR(expr)            \
-  do {                                         \
-    ::mimic::Status mimic_status_ = (expr);    \
+#define MIMIC_RETURN_IF_ERROR(expr)                \
+  do {                                             \
+    ::mimic::Status mimic_status_ = (expr);        \
     if (!mimic_status_.ok()) return mimic_status_; \
   } while (false)
