@@ -30,6 +30,7 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 add_subdirectory(core)
 add_subdirectory(capture)
+add_subdirectory(face)
 add_subdirectory(app)
 
 if(MIMIC_BUILD_TESTS)

@@ -19,3 +19,8 @@ mimic_add_test(app_test
   DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(app_test PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>")
 add_dependencies(app_test mimic)
+
+mimic_add_test(face_test
+  SOURCES face/obj_mesh_test.cc face/face_mesh_test.cc
+  DEPS mimic::face mimic_test_support)
+target_compile_definitions(face_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")

@@ -4,3 +4,8 @@ add_executable(c3d_reader_fuzz c3d_reader_fuzz.cc)
 target_compile_options(c3d_reader_fuzz PRIVATE ${MIMIC_WARNING_FLAGS})
 target_link_libraries(c3d_reader_fuzz PRIVATE mimic::capture)
 target_link_options(c3d_reader_fuzz PRIVATE -fsanitize=fuzzer)
+
+add_executable(obj_parser_fuzz obj_parser_fuzz.cc)
+target_compile_options(obj_parser_fuzz PRIVATE ${MIMIC_WARNING_FLAGS})
+target_link_libraries(obj_parser_fuzz PRIVATE mimic::face)
+target_link_options(obj_parser_fuzz PRIVATE -fsanitize=fuzzer)

@@ -1,0 +1,3 @@
+mimic_add_library(face
+  SOURCES src/obj_mesh.cc src/face_mesh.cc
+  PUBLIC_DEPS mimic::core)
