@@ -73,6 +73,22 @@ double FrameTime(const Session& s, int64_t frame) {
   return double(s.first_frame_number - 1 + frame) / s.point_rate_hz;
 }
 
+// One row a frame: frame number, time, then x y z per marker, empty where the sample is missing.
+void WriteRows(const Session& session, char separator, TextFile* out) {
+  for (int64_t f = 0; f < session.frame_count(); ++f) {
+    out->Integer(session.first_frame_number + f);
+    out->Put(separator);
+    out->Number(FrameTime(session, f));
+    for (const MarkerPoint& m : session.Frame(f)) {
+      for (int k = 0; k < 3; ++k) {
+        out->Put(separator);
+        if (m.valid) out->Number(m.position_mm[k]);
+      }
+    }
+    out->EndLine();
+  }
+}
+
 }  // namespace
 
 Status WriteTrc(const std::filesystem::path& path, const Session& session) {
@@ -117,18 +133,7 @@ Status WriteTrc(const std::filesystem::path& path, const Session& session) {
   }
   out.EndLine();
   out.EndLine();
-  for (int64_t f = 0; f < frames; ++f) {
-    out.Integer(session.first_frame_number + f);
-    out.Put('\t');
-    out.Number(FrameTime(session, f));
-    for (const MarkerPoint& m : session.Frame(f)) {
-      for (int k = 0; k < 3; ++k) {
-        out.Put('\t');
-        if (m.valid) out.Number(m.position_mm[k]);
-      }
-    }
-    out.EndLine();
-  }
+  WriteRows(session, '\t', &out);
   return out.Close();
 }
 
@@ -152,18 +157,7 @@ Status WriteCsv(const std::filesystem::path& path, const Session& session) {
     }
   }
   out.EndLine();
-  for (int64_t f = 0; f < session.frame_count(); ++f) {
-    out.Integer(session.first_frame_number + f);
-    out.Put(',');
-    out.Number(FrameTime(session, f));
-    for (const MarkerPoint& m : session.Frame(f)) {
-      for (int k = 0; k < 3; ++k) {
-        out.Put(',');
-        if (m.valid) out.Number(m.position_mm[k]);
-      }
-    }
-    out.EndLine();
-  }
+  WriteRows(session, ',', &out);
   return out.Close();
 }
 
