@@ -15,7 +15,6 @@
 #include <vector>
 
 #include "commands.h"
-#include "info_summary.h"
 #include "mimic/capture/c3d_writer.h"
 #include "mimic/capture/replay_source.h"
 #include "mimic/core/spsc_ring.h"
@@ -57,27 +56,32 @@ double Percentile(std::vector<double>* values, double q) {
 int RunDemo(const DemoArgs& args) {
   const std::filesystem::path take_path =
       args.take.empty() ? AssetDir() / "takes" / "facial-sing.c3d" : std::filesystem::path(args.take);
-  auto take = capture::ReadC3d(take_path);
-  if (!take.ok()) {
-    std::cerr << "mimic demo: " << take.status().ToString() << "\n";
-    return 1;
-  }
-  std::cout << "mimic demo: replaying " << take_path.filename().string() << " through the live pipeline\n";
-  PrintTakeSummary(*take);
-
   capture::ReplayOptions replay_options;
   replay_options.speed = args.speed;
+  // Streamed, never loaded whole: a take of any length replays in bounded memory.
   auto source = capture::ReplaySource::Open(take_path, replay_options);
   if (!source.ok()) {
     std::cerr << "mimic demo: " << source.status().ToString() << "\n";
     return 1;
   }
+  const Session& layout = source->layout();
+  std::printf(
+      "mimic demo: replaying %s through the live pipeline: %zu markers, %lld frames at %g Hz (%.1f s)%s\n",
+      take_path.string().c_str(),
+      layout.marker_count(),
+      static_cast<long long>(source->info().frame_count),
+      layout.point_rate_hz,
+      double(source->info().frame_count) / layout.point_rate_hz,
+      layout.analog.channels.empty() ? "" : "; analog channels are not replayed");
+  for (const auto& w : source->info().warnings) std::printf("warning: %s\n", w.c_str());
   std::error_code ec;
   std::filesystem::create_directories(args.out, ec);
   const std::filesystem::path record_path = std::filesystem::path(args.out) / TakeName();
   capture::C3dWriteOptions record_options;
-  record_options.point_scale = std::max(std::fabs(take->info.point_scale), 0.01);
-  auto recorder = capture::C3dStreamWriter::Create(record_path, source->layout(), record_options);
+  record_options.point_scale = std::max(std::fabs(source->info().point_scale), 0.01);
+  Session record_layout = layout.WithoutFrames();
+  record_layout.analog = {};  // the replay carries markers only
+  auto recorder = capture::C3dStreamWriter::Create(record_path, record_layout, record_options);
   if (!recorder.ok()) {
     std::cerr << "mimic demo: " << recorder.status().ToString() << "\n";
     return 1;

@@ -6,7 +6,6 @@
 #include <string>
 
 #include "commands.h"
-#include "info_summary.h"
 #include "mimic/capture/c3d_reader.h"
 
 namespace mimic::app {
@@ -79,8 +78,6 @@ void PrintText(const json& s) {
   for (const json& w : s["warnings"]) std::cout << "warning    " << w.get<std::string>() << "\n";
 }
 
-}  // namespace
-
 json SummarizeTake(const capture::C3dTake& take) {
   const capture::C3dFileInfo& in = take.info;
   const Session& session = take.session;
@@ -130,7 +127,7 @@ json SummarizeTake(const capture::C3dTake& take) {
   return s;
 }
 
-void PrintTakeSummary(const capture::C3dTake& take) { PrintText(SummarizeTake(take)); }
+}  // namespace
 
 void AddInfoCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand("info",
@@ -148,9 +145,10 @@ void AddInfoCommand(CLI::App& cli, int* exit_code) {
       return;
     }
     if (as_json) {
-      std::cout << SummarizeTake(*take).dump(2) << "\n";
+      // Labels from other systems need not be UTF-8: replace what is not rather than fail.
+      std::cout << SummarizeTake(*take).dump(2, ' ', false, json::error_handler_t::replace) << "\n";
     } else {
-      PrintTakeSummary(*take);
+      PrintText(SummarizeTake(*take));
     }
   });
 }

@@ -1,6 +1,7 @@
 #include "mimic/capture/c3d_writer.h"
 
 #include <fcntl.h>
+#include <stdio.h>  // renameat2
 #include <unistd.h>
 
 #include <algorithm>
@@ -18,6 +19,15 @@ namespace {
 using c3d::kBlockBytes;
 
 constexpr int kMaxEntriesPerParameter = 255;  // a char array's count is one byte
+constexpr size_t kMaxEvents = 255;            // EVENT:TIMES is (2, n) with n in a byte
+
+std::vector<int> TwoWords(int64_t v) { return {int(v & 0xFFFF), int((v >> 16) & 0xFFFF)}; }
+
+std::string Upper(std::string_view s) {
+  std::string out(s);
+  for (char& c : out) c = (c >= 'a' && c <= 'z') ? char(c - 32) : c;
+  return out;
+}
 
 void PutU16(uint8_t* p, uint32_t v) {
   p[0] = uint8_t(v & 0xFF);
@@ -77,8 +87,19 @@ void Lock(C3dParameters* params, std::string_view group, std::initializer_list<s
   }
 }
 
-// The full parameter set for a session. Counts start at zero and are patched as frames arrive.
-C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, double scale) {
+// Where the data section starts and how many frames it holds, as the parameters state them.
+struct DataExtent {
+  uint64_t data_block = 0;
+  int64_t first_frame = 1;
+  int64_t frames = 0;
+};
+
+// The full parameter set for a session with the given extent. Stream writers patch the counts in
+// place as frames arrive.
+C3dParameters BuildParameters(const Session& s,
+                              const C3dWriteOptions& options,
+                              double scale,
+                              const DataExtent& extent) {
   C3dParameters params;
   if (options.carry_parameters != nullptr) params = *options.carry_parameters;
   for (const char* owned : {"EVENT", "MANUFACTURER"}) params.RemoveGroup(owned);
@@ -112,9 +133,15 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
       "POINT",
       C3dParameter::Float("SCALE", float(-scale), "Negative: float storage; |scale| is the residual unit"));
   params.Set("POINT", C3dParameter::Float("RATE", float(s.point_rate_hz), "Frames per second"));
-  params.Set("POINT", C3dParameter::Int16("DATA_START", 0, "First block of the data section"));
-  params.Set("POINT", C3dParameter::Int16("FRAMES", 0, "Frames; 65535 means see LONG_FRAMES"));
-  params.Set("POINT", C3dParameter::Float("LONG_FRAMES", 0.0f, "Frames, for takes of 65535 frames or more"));
+  params.Set("POINT",
+             C3dParameter::Int16("DATA_START", int(extent.data_block), "First block of the data section"));
+  params.Set(
+      "POINT",
+      C3dParameter::Int16(
+          "FRAMES", int(std::min<int64_t>(extent.frames, 65535)), "Frames; 65535 means see LONG_FRAMES"));
+  params.Set(
+      "POINT",
+      C3dParameter::Float("LONG_FRAMES", float(extent.frames), "Frames, for takes of 65535 frames or more"));
   params.Set("POINT", C3dParameter::Chars("UNITS", {"mm"}));
   SetSplitStrings(&params, "POINT", "LABELS", s.labels, "Point labels");
   if (!s.descriptions.empty()) SetSplitStrings(&params, "POINT", "DESCRIPTIONS", s.descriptions, "");
@@ -158,14 +185,18 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
     }
   }
   params.Set("TRIAL",
-             C3dParameter::Int16s("ACTUAL_START_FIELD", {0, 0}, "First frame number, two 16-bit words"));
+             C3dParameter::Int16s(
+                 "ACTUAL_START_FIELD", TwoWords(extent.first_frame), "First frame number, two 16-bit words"));
   params.Set("TRIAL",
-             C3dParameter::Int16s("ACTUAL_END_FIELD", {0, 0}, "Last frame number, two 16-bit words"));
+             C3dParameter::Int16s("ACTUAL_END_FIELD",
+                                  TwoWords(extent.first_frame + extent.frames - 1),
+                                  "Last frame number, two 16-bit words"));
 
   if (!s.events.empty()) {
     std::vector<std::string> labels, contexts, descriptions;
     std::vector<float> times;
-    for (const auto& e : s.events) {
+    const std::span<const Event> events(s.events.data(), std::min(s.events.size(), kMaxEvents));
+    for (const auto& e : events) {
       labels.push_back(e.label);
       contexts.push_back(e.context);
       descriptions.push_back(e.description);
@@ -174,9 +205,9 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
       times.push_back(float(e.time_s - 60.0 * minutes));
     }
     params.GetOrAddGroup("EVENT", "Events");
-    params.Set("EVENT", C3dParameter::Int16("USED", int(s.events.size()), "Events"));
+    params.Set("EVENT", C3dParameter::Int16("USED", int(events.size()), "Events"));
     C3dParameter t = C3dParameter::Floats("TIMES", times, "Minutes and seconds since frame number 1");
-    t.dimensions = {2, int(s.events.size())};
+    t.dimensions = {2, int(events.size())};
     params.Set("EVENT", std::move(t));
     SetSplitStrings(&params, "EVENT", "LABELS", labels, "");
     SetSplitStrings(&params, "EVENT", "CONTEXTS", contexts, "");
@@ -195,7 +226,7 @@ C3dParameters BuildParameters(const Session& s, const C3dWriteOptions& options, 
 
 struct EncodedParameters {
   std::vector<uint8_t> bytes;             // the records, starting after the 4-byte section header
-  std::map<std::string, size_t> data_at;  // "GROUP:NAME" -> offset of its data in `bytes`
+  std::map<std::string, size_t> data_at;  // "GROUP:NAME" in upper case -> offset of its data
 };
 
 // Serialises records with exact next-offsets; the last record's offset is 0, as readers that
@@ -230,7 +261,7 @@ EncodedParameters EncodeParameters(const C3dParameters& params) {
       b.push_back(uint8_t(int8_t(p.type)));
       b.push_back(uint8_t(p.dimensions.size()));
       for (int d : p.dimensions) b.push_back(uint8_t(d));
-      out.data_at[g.name + ":" + p.name] = b.size();
+      out.data_at[Upper(g.name) + ":" + Upper(p.name)] = b.size();
       b.insert(b.end(), p.data.begin(), p.data.end());
       put_description(p.description);
       close_record();
@@ -242,6 +273,17 @@ EncodedParameters EncodeParameters(const C3dParameters& params) {
 
 std::string Errno(const std::string& what, const std::filesystem::path& path) {
   return path.string() + ": " + what + ": " + std::strerror(errno);
+}
+
+// Makes a file's directory entry durable, so a created or renamed take survives power loss.
+Status SyncDirectory(const std::filesystem::path& file) {
+  const std::filesystem::path dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return IoError(Errno("cannot open the folder to sync it", dir));
+  const int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) return IoError(Errno("cannot sync the folder", dir));
+  return Status::Ok();
 }
 
 double DerivedScale(const Session& s) {
@@ -281,12 +323,15 @@ Result<C3dStreamWriter> C3dStreamWriter::Create(const std::filesystem::path& pat
   if (layout.labels.size() > 65535 || layout.analog.channels.size() > 65535) {
     return InvalidArgument(path.string() + ": C3D holds at most 65535 points and channels");
   }
-  const size_t analog_per_frame = layout.analog.SamplesPerFrameAllChannels();
   if (!layout.analog.channels.empty() &&
       (layout.analog.samples_per_frame <= 0 || layout.analog.samples_per_frame > 65535)) {
     return InvalidArgument(path.string() + ": analog samples per frame must be in 1..65535");
   }
-  if (!options.overwrite && std::filesystem::exists(path)) {
+  if (layout.first_frame_number < 0) {
+    return InvalidArgument(path.string() + ": frame numbers must not be negative");
+  }
+  std::error_code ec;
+  if (!options.overwrite && std::filesystem::exists(path, ec)) {
     return FailedPrecondition(path.string() + ": exists; mimic never overwrites a take");
   }
 
@@ -298,60 +343,43 @@ Result<C3dStreamWriter> C3dStreamWriter::Create(const std::filesystem::path& pat
   w.layout_ = layout.WithoutFrames();
   w.scale_ = options.point_scale > 0.0 ? options.point_scale : 0.1;
   w.frames_per_flush_ = std::max<int64_t>(1, std::llround(options.flush_interval_s * layout.point_rate_hz));
+  w.next_frame_number_ = layout.first_frame_number;
 
-  C3dParameters params = BuildParameters(w.layout_, options, w.scale_);
-  EncodedParameters encoded = EncodeParameters(params);
-  const uint64_t needed = (4 + encoded.bytes.size() + kBlockBytes - 1) / kBlockBytes;
-  w.parameter_blocks_ = needed + uint64_t(options.reserve_parameter_blocks);
+  // Size the parameter section once, with room for events added while recording; the data starts
+  // after it and never moves.
+  const EncodedParameters probe = EncodeParameters(BuildParameters(w.layout_, options, w.scale_, {}));
+  w.parameter_blocks_ =
+      (4 + probe.bytes.size() + kBlockBytes - 1) / kBlockBytes + uint64_t(options.reserve_parameter_blocks);
   if (w.parameter_blocks_ > 255) {
     return InvalidArgument(path.string() + ": the parameter section needs " +
                            std::to_string(w.parameter_blocks_) + " blocks, C3D allows 255");
   }
-  const uint64_t data_block = 2 + w.parameter_blocks_;
-  w.data_offset_ = (data_block - 1) * kBlockBytes;
-  params.Set("POINT", C3dParameter::Int16("DATA_START", int(data_block), "First block of the data section"));
-  Lock(&params, "POINT", {"DATA_START"});
-  encoded = EncodeParameters(params);
+  w.file_bytes_ = (1 + w.parameter_blocks_) * kBlockBytes;  // where frame 0 goes
 
-  std::vector<uint8_t> head(size_t(w.data_offset_), 0);
-  head[0] = 2;
-  head[1] = c3d::kKeyByte;
-  PutU16(&head[2], uint32_t(layout.labels.size()));
-  PutU16(&head[4], uint32_t(analog_per_frame));
-  PutU16(&head[10], 0);  // max interpolation gap: mimic does not interpolate while recording
-  PutF32(&head[12], float(-w.scale_));
-  PutU16(&head[16], uint32_t(data_block));
-  PutU16(&head[18], uint32_t(layout.analog.channels.empty() ? 0 : layout.analog.samples_per_frame));
-  PutF32(&head[20], float(layout.point_rate_hz));
-  PutU16(&head[(150 - 1) * 2], c3d::kEventLabelKey);
-  uint8_t* section = &head[kBlockBytes];
-  section[0] = 1;
-  section[1] = c3d::kKeyByte;
-  section[2] = uint8_t(w.parameter_blocks_);
-  section[3] = uint8_t(C3dProcessor::kIntel);
-  std::memcpy(section + 4, encoded.bytes.data(), encoded.bytes.size());
-  auto at = [&](const char* key) { return kBlockBytes + 4 + encoded.data_at.at(key); };
-  w.frames_at_ = at("POINT:FRAMES");
-  w.long_frames_at_ = at("POINT:LONG_FRAMES");
-  w.trial_start_at_ = at("TRIAL:ACTUAL_START_FIELD");
-  w.trial_end_at_ = at("TRIAL:ACTUAL_END_FIELD");
-
-  // A leftover .partial is a take that never closed: it must be recovered, not replaced.
+  // O_EXCL: a leftover .partial is a take that never closed; it must be recovered, not replaced.
   w.fd_.value = ::open(w.partial_path_.c_str(), O_RDWR | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (w.fd_.value < 0) return IoError(Errno("cannot create", w.partial_path_));
-  w.next_frame_number_ = layout.first_frame_number;
-  Status started = w.WriteAll(head);
-  if (started.ok()) started = w.PatchCounts();
+  std::vector<uint8_t> header(kBlockBytes, 0);
+  header[0] = 2;
+  header[1] = c3d::kKeyByte;
+  PutU16(&header[2], uint32_t(layout.labels.size()));
+  PutU16(&header[4], uint32_t(layout.analog.SamplesPerFrameAllChannels()));
+  PutU16(&header[10], 0);  // max interpolation gap: mimic does not interpolate while recording
+  PutF32(&header[12], float(-w.scale_));
+  PutU16(&header[16], uint32_t(w.parameter_blocks_ + 2));
+  PutU16(&header[18], uint32_t(layout.analog.channels.empty() ? 0 : layout.analog.samples_per_frame));
+  PutF32(&header[20], float(layout.point_rate_hz));
+  PutU16(&header[(150 - 1) * 2], c3d::kEventLabelKey);
+  Status started = w.WriteAt(0, header);
+  if (started.ok()) started = w.WriteParameterSection();
+  if (started.ok()) started = SyncDirectory(w.partial_path_);
   if (!started.ok()) {
     // Nothing is recorded yet: leave no half-made file behind, and no writer to close.
     ::close(std::exchange(w.fd_.value, -1));
-    std::error_code ignored;
-    std::filesystem::remove(w.partial_path_, ignored);
+    std::filesystem::remove(w.partial_path_, ec);
     return started;
   }
-  w.file_bytes_ = head.size();
-
-  w.missing_frame_.resize((layout.labels.size() * 4 + analog_per_frame) * 4, 0);
+  w.missing_frame_.resize((layout.labels.size() * 4 + layout.analog.SamplesPerFrameAllChannels()) * 4, 0);
   for (size_t i = 0; i < layout.labels.size(); ++i) PutF32(&w.missing_frame_[i * 16 + 12], -1.0f);
   return w;
 }
@@ -362,12 +390,13 @@ C3dStreamWriter::~C3dStreamWriter() {
   if (fd_.value >= 0) (void)Close();
 }
 
-Status C3dStreamWriter::WriteAll(std::span<const uint8_t> bytes) {
+Status C3dStreamWriter::WriteAt(uint64_t offset, std::span<const uint8_t> bytes) {
+  // Positional writes make a retried write land where the failed one should have.
   size_t done = 0;
   while (done < bytes.size()) {
-    const ssize_t n = ::write(fd_.value, bytes.data() + done, bytes.size() - done);
+    const ssize_t n = ::pwrite(fd_.value, bytes.data() + done, bytes.size() - done, off_t(offset + done));
     if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return IoError(Errno("write failed", partial_path_));
+    if (n <= 0) return IoError(Errno("write failed at byte " + std::to_string(offset + done), partial_path_));
     done += size_t(n);
   }
   return Status::Ok();
@@ -378,30 +407,62 @@ Status C3dStreamWriter::Sync() {
   return Status::Ok();
 }
 
+Status C3dStreamWriter::Fail(Status status) {
+  if (error_.ok()) error_ = status;
+  return status;
+}
+
+Status C3dStreamWriter::CheckWritable() const {
+  if (fd_.value < 0 || sealed_) return FailedPrecondition(partial_path_.string() + ": writer is closed");
+  if (!error_.ok()) {
+    return FailedPrecondition(partial_path_.string() +
+                              ": recording stopped after an error: " + error_.message());
+  }
+  return Status::Ok();
+}
+
+Status C3dStreamWriter::WriteParameterSection() {
+  const int64_t stated_frames = frames_durable_;
+  const C3dParameters params = BuildParameters(
+      layout_, options_, scale_, {parameter_blocks_ + 2, layout_.first_frame_number, stated_frames});
+  const EncodedParameters encoded = EncodeParameters(params);
+  if (4 + encoded.bytes.size() > parameter_blocks_ * kBlockBytes) {
+    return DataLoss(partial_path_.string() + ": the parameters no longer fit the " +
+                    std::to_string(parameter_blocks_) + " blocks reserved for them");
+  }
+  std::vector<uint8_t> section(size_t(parameter_blocks_ * kBlockBytes), 0);
+  section[0] = 1;
+  section[1] = c3d::kKeyByte;
+  section[2] = uint8_t(parameter_blocks_);
+  section[3] = uint8_t(C3dProcessor::kIntel);
+  std::memcpy(section.data() + 4, encoded.bytes.data(), encoded.bytes.size());
+  MIMIC_RETURN_IF_ERROR(WriteAt(kBlockBytes, section));
+  auto at = [&](const char* key) { return kBlockBytes + 4 + encoded.data_at.at(key); };
+  frames_at_ = at("POINT:FRAMES");
+  long_frames_at_ = at("POINT:LONG_FRAMES");
+  trial_start_at_ = at("TRIAL:ACTUAL_START_FIELD");
+  trial_end_at_ = at("TRIAL:ACTUAL_END_FIELD");
+  return PatchCounts();
+}
+
 Status C3dStreamWriter::PatchCounts() {
   const int64_t first = layout_.first_frame_number;
-  const int64_t last = first + frames_ - 1;
-  auto pwrite_all = [&](uint64_t offset, const uint8_t* bytes, size_t n) -> Status {
-    if (::pwrite(fd_.value, bytes, n, off_t(offset)) != ssize_t(n)) {
-      return IoError(Errno("header update failed", partial_path_));
-    }
-    return Status::Ok();
-  };
+  const int64_t last = first + frames_durable_ - 1;
   uint8_t words[4];
-  PutU16(words, uint32_t(std::clamp<int64_t>(first, 1, 65535)));
-  PutU16(words + 2, uint32_t(std::clamp<int64_t>(frames_ > 0 ? last : first, 1, 65535)));
-  MIMIC_RETURN_IF_ERROR(pwrite_all(6, words, 4));
-  PutU16(words, uint32_t(std::min<int64_t>(frames_, 65535)));
-  MIMIC_RETURN_IF_ERROR(pwrite_all(frames_at_, words, 2));
-  PutF32(words, float(frames_));
-  MIMIC_RETURN_IF_ERROR(pwrite_all(long_frames_at_, words, 4));
+  // Header words hold 16 bits; past that they say 65535 and readers take TRIAL.
+  PutU16(words, uint32_t(std::clamp<int64_t>(first, 0, 65535)));
+  PutU16(words + 2, uint32_t(std::clamp<int64_t>(std::max(last, first), 0, 65535)));
+  MIMIC_RETURN_IF_ERROR(WriteAt(6, {words, 4}));
+  PutU16(words, uint32_t(std::min<int64_t>(frames_durable_, 65535)));
+  MIMIC_RETURN_IF_ERROR(WriteAt(frames_at_, {words, 2}));
+  PutF32(words, float(frames_durable_));
+  MIMIC_RETURN_IF_ERROR(WriteAt(long_frames_at_, {words, 4}));
   PutU16(words, uint32_t(first & 0xFFFF));
   PutU16(words + 2, uint32_t((first >> 16) & 0xFFFF));
-  MIMIC_RETURN_IF_ERROR(pwrite_all(trial_start_at_, words, 4));
-  const int64_t end = frames_ > 0 ? last : first - 1;
-  PutU16(words, uint32_t(end & 0xFFFF));
-  PutU16(words + 2, uint32_t((end >> 16) & 0xFFFF));
-  return pwrite_all(trial_end_at_, words, 4);
+  MIMIC_RETURN_IF_ERROR(WriteAt(trial_start_at_, {words, 4}));
+  PutU16(words, uint32_t(last & 0xFFFF));
+  PutU16(words + 2, uint32_t((last >> 16) & 0xFFFF));
+  return WriteAt(trial_end_at_, {words, 4});
 }
 
 void C3dStreamWriter::EncodeMarkers(std::span<const MarkerPoint> markers) {
@@ -424,22 +485,28 @@ void C3dStreamWriter::EncodeMarkers(std::span<const MarkerPoint> markers) {
   }
 }
 
-Status C3dStreamWriter::AppendMarkers(std::span<const MarkerPoint> markers,
-                                      std::span<const float> analog_raw) {
-  if (fd_.value < 0 || sealed_) return FailedPrecondition(partial_path_.string() + ": writer is closed");
-  if (markers.size() != layout_.labels.size()) {
-    return InvalidArgument(partial_path_.string() + ": frame has " + std::to_string(markers.size()) +
+Status C3dStreamWriter::CheckFrame(size_t markers, size_t analog_values) const {
+  MIMIC_RETURN_IF_ERROR(CheckWritable());
+  if (markers != layout_.labels.size()) {
+    return InvalidArgument(partial_path_.string() + ": frame has " + std::to_string(markers) +
                            " markers, the take has " + std::to_string(layout_.labels.size()) + " labels");
   }
-  const size_t analog_values = layout_.analog.SamplesPerFrameAllChannels();
-  if (!analog_raw.empty() && analog_raw.size() != analog_values) {
-    return InvalidArgument(partial_path_.string() + ": frame has " + std::to_string(analog_raw.size()) +
-                           " analog values, the take expects " + std::to_string(analog_values));
+  // Analog is never made up: a take with channels needs their samples in every frame.
+  const size_t expected = layout_.analog.SamplesPerFrameAllChannels();
+  if (analog_values != expected) {
+    return InvalidArgument(partial_path_.string() + ": frame has " + std::to_string(analog_values) +
+                           " analog values, the take expects " + std::to_string(expected));
   }
+  return Status::Ok();
+}
+
+Status C3dStreamWriter::AppendMarkers(std::span<const MarkerPoint> markers,
+                                      std::span<const float> analog_raw) {
+  MIMIC_RETURN_IF_ERROR(CheckFrame(markers.size(), analog_raw.size()));
   EncodeMarkers(markers);
   const size_t at = pending_.size();
-  pending_.resize(at + analog_values * 4, 0);
-  if (!analog_raw.empty()) std::memcpy(pending_.data() + at, analog_raw.data(), analog_values * 4);
+  pending_.resize(at + analog_raw.size() * 4);
+  if (!analog_raw.empty()) std::memcpy(pending_.data() + at, analog_raw.data(), analog_raw.size() * 4);
   ++frames_;
   ++next_frame_number_;
   if (frames_ - frames_durable_ >= frames_per_flush_) return Flush();
@@ -447,7 +514,9 @@ Status C3dStreamWriter::AppendMarkers(std::span<const MarkerPoint> markers,
 }
 
 Status C3dStreamWriter::Append(const LabeledFrame& frame, std::span<const float> analog_raw) {
-  if (frames_ == 0 && frame.frame_number > 0) {
+  MIMIC_RETURN_IF_ERROR(CheckFrame(frame.markers.size(), analog_raw.size()));
+  if (frames_ == 0 && frame.frame_number >= 0) {
+    // The take is numbered as the source numbers it, from whatever frame recording starts on.
     layout_.first_frame_number = frame.frame_number;
     next_frame_number_ = frame.frame_number;
   }
@@ -471,36 +540,38 @@ Status C3dStreamWriter::Append(const LabeledFrame& frame, std::span<const float>
 void C3dStreamWriter::AddEvent(Event event) { layout_.events.push_back(std::move(event)); }
 
 Status C3dStreamWriter::Flush() {
-  if (fd_.value < 0) return FailedPrecondition(partial_path_.string() + ": writer is closed");
-  MIMIC_RETURN_IF_ERROR(WriteAll(pending_));
+  MIMIC_RETURN_IF_ERROR(CheckWritable());
+  // file_bytes_ moves only once the data is durable, so a retry after a failure rewrites in place.
+  Status s = WriteAt(file_bytes_, pending_);
+  // Data first, then the counts that claim it: a crash between the two loses only the claim.
+  if (s.ok() && options_.sync_each_flush) s = Sync();
+  if (!s.ok()) return Fail(s);
+  const int64_t previous = frames_durable_;
+  frames_durable_ = frames_;
+  s = PatchCounts();
+  if (s.ok() && options_.sync_each_flush) s = Sync();
+  if (!s.ok()) {
+    frames_durable_ = previous;
+    return Fail(s);
+  }
   file_bytes_ += pending_.size();
   pending_.clear();
-  // Data first, then the counts that claim it: a crash between the two loses only the claim.
-  if (options_.sync_each_flush) MIMIC_RETURN_IF_ERROR(Sync());
-  MIMIC_RETURN_IF_ERROR(PatchCounts());
-  if (options_.sync_each_flush) MIMIC_RETURN_IF_ERROR(Sync());
-  frames_durable_ = frames_;
   return Status::Ok();
 }
 
 Status C3dStreamWriter::Close() {
   if (fd_.value < 0) return FailedPrecondition(partial_path_.string() + ": writer is closed");
-  Status status = Flush();
+  Status status = error_.ok() ? Flush() : CheckWritable();
   sealed_ = true;
   if (status.ok()) {
     // Pad the data to whole blocks, as the format asks.
     const uint64_t padded = (file_bytes_ + kBlockBytes - 1) / kBlockBytes * kBlockBytes;
-    std::vector<uint8_t> zeros(size_t(padded - file_bytes_), 0);
-    status = WriteAll(zeros);
+    status = WriteAt(file_bytes_, std::vector<uint8_t>(size_t(padded - file_bytes_), 0));
     file_bytes_ = padded;
   }
+  Status events_status;
   if (status.ok() && !layout_.events.empty()) {
-    // Events go into the EVENT group when it fits the reserved blocks, and the first 18 into the
-    // header for older readers.
-    C3dParameters params = BuildParameters(layout_, options_, scale_);
-    params.Set("POINT", C3dParameter::Int16("DATA_START", int(2 + parameter_blocks_)));
-    Lock(&params, "POINT", {"DATA_START"});
-    EncodedParameters encoded = EncodeParameters(params);
+    // The first 18 events also go into the header, for older readers.
     std::vector<uint8_t> header(kBlockBytes, 0);
     if (::pread(fd_.value, header.data(), kBlockBytes, 0) != ssize_t(kBlockBytes)) {
       status = IoError(Errno("cannot reread the header", partial_path_));
@@ -514,39 +585,33 @@ Status C3dStreamWriter::Close() {
       std::memcpy(label, layout_.events[i].label.data(), std::min<size_t>(4, layout_.events[i].label.size()));
       std::memcpy(&header[(199 - 1) * 2 + 4 * i], label, 4);
     }
-    if (status.ok() && ::pwrite(fd_.value, header.data(), kBlockBytes, 0) != ssize_t(kBlockBytes)) {
-      status = IoError(Errno("header update failed", partial_path_));
-    }
-    if (status.ok() && 4 + encoded.bytes.size() <= parameter_blocks_ * kBlockBytes) {
-      std::vector<uint8_t> section(size_t(parameter_blocks_ * kBlockBytes), 0);
-      section[0] = 1;
-      section[1] = c3d::kKeyByte;
-      section[2] = uint8_t(parameter_blocks_);
-      section[3] = uint8_t(C3dProcessor::kIntel);
-      std::memcpy(section.data() + 4, encoded.bytes.data(), encoded.bytes.size());
-      if (::pwrite(fd_.value, section.data(), section.size(), off_t(kBlockBytes)) !=
-          ssize_t(section.size())) {
-        status = IoError(Errno("parameter update failed", partial_path_));
-      }
-      frames_at_ = kBlockBytes + 4 + encoded.data_at.at("POINT:FRAMES");
-      long_frames_at_ = kBlockBytes + 4 + encoded.data_at.at("POINT:LONG_FRAMES");
-      trial_start_at_ = kBlockBytes + 4 + encoded.data_at.at("TRIAL:ACTUAL_START_FIELD");
-      trial_end_at_ = kBlockBytes + 4 + encoded.data_at.at("TRIAL:ACTUAL_END_FIELD");
-      if (status.ok()) status = PatchCounts();
+    if (status.ok()) status = WriteAt(0, header);
+    // The EVENT group, with the final counts, in one write: a crash before it leaves the section
+    // as it was, a valid take without these events.
+    if (status.ok()) events_status = WriteParameterSection();
+    if (!events_status.ok() && events_status.code() != StatusCode::kDataLoss) status = events_status;
+    if (events_status.ok() && layout_.events.size() > kMaxEvents) {
+      events_status = DataLoss(partial_path_.string() + ": " + std::to_string(layout_.events.size()) +
+                               " events, C3D's EVENT group holds " + std::to_string(kMaxEvents));
     }
   }
   if (status.ok() && ::fsync(fd_.value) != 0) status = IoError(Errno("fsync failed", partial_path_));
   if (::close(fd_.value) != 0 && status.ok()) status = IoError(Errno("close failed", partial_path_));
   fd_.value = -1;
-  if (!status.ok()) return status;  // the .partial stays for recovery
-  if (!options_.overwrite && std::filesystem::exists(path_)) {
-    return FailedPrecondition(path_.string() + ": appeared while recording; the take stays in " +
-                              partial_path_.string());
+  if (!status.ok()) return Fail(status);  // the .partial stays for recovery
+  // RENAME_NOREPLACE: a take that appeared at the final path meanwhile is never replaced.
+  const unsigned flags = options_.overwrite ? 0u : unsigned(RENAME_NOREPLACE);
+  if (::renameat2(AT_FDCWD, partial_path_.c_str(), AT_FDCWD, path_.c_str(), flags) != 0) {
+    const std::string what = errno == EEXIST ? "exists; the take stays in " + partial_path_.string()
+                                             : "cannot rename from " + partial_path_.string();
+    return Fail(IoError(Errno(what, path_)));
   }
-  std::error_code ec;
-  std::filesystem::rename(partial_path_, path_, ec);
-  if (ec)
-    return IoError(partial_path_.string() + ": cannot rename to " + path_.string() + ": " + ec.message());
+  MIMIC_RETURN_IF_ERROR(SyncDirectory(path_));
+  if (!events_status.ok()) {
+    return Status(events_status.code(),
+                  "take saved to " + path_.string() + ", but not all its events: " + events_status.message() +
+                      "; the first 18 are in the header");
+  }
   return Status::Ok();
 }
 

@@ -8,7 +8,18 @@
 namespace mimic {
 namespace {
 
+// Under ASan and TSan every block comes from the instrumented heap, so the sanitizers see them.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr size_t kMapThreshold = ~size_t(0);
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr size_t kMapThreshold = ~size_t(0);
+#else
 constexpr size_t kMapThreshold = size_t(8) << 20;
+#endif
+#else
+constexpr size_t kMapThreshold = size_t(8) << 20;
+#endif
 constexpr size_t kHugePage = size_t(2) << 20;
 // Freed blocks kept for reuse: a tool that loads take after take (cleaning a folder, replaying in
 // a loop) then pays for fresh pages once, as glibc's dynamic mmap threshold does for its heap.

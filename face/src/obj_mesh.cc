@@ -113,7 +113,7 @@ class ObjParser {
       *out = uint32_t(index - 1);
       return true;
     }
-    if (index < 0 && size_t(-index) <= count) {
+    if (index < 0 && index >= -long(count)) {
       *out = uint32_t(long(count) + index);
       return true;
     }

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 #include "mimic/capture/c3d_reader.h"
 #include "support/temp_dir.h"
@@ -18,8 +19,17 @@ struct CliRun {
   std::string output;  // stdout and stderr
 };
 
-CliRun Mimic(const std::string& args) {
-  const std::string command = std::string(MIMIC_BINARY) + " " + args + " 2>&1";
+// Single-quotes each word for the shell, so paths with spaces survive.
+std::string Quote(const std::string& word) {
+  std::string out = "'";
+  for (char c : word) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+CliRun Mimic(const std::vector<std::string>& args) {
+  std::string command = Quote(MIMIC_BINARY);
+  for (const auto& a : args) command += " " + Quote(a);
+  command += " 2>&1";
   CliRun run{-1, {}};
   std::FILE* pipe = ::popen(command.c_str(), "r");
   if (pipe == nullptr) return run;
@@ -35,7 +45,7 @@ std::string Sample(const std::string& name) {
 }
 
 TEST(MimicCli, InfoJsonSummarisesTheTake) {
-  const CliRun run = Mimic("info --json " + Sample("amass_Eb015pi"));
+  const CliRun run = Mimic({"info", "--json", Sample("amass_Eb015pi")});
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const auto s = nlohmann::json::parse(run.output);
   EXPECT_EQ(s["frames"], 450);
@@ -58,11 +68,11 @@ TEST(MimicCli, InfoNamesATruncatedFile) {
     return (dir / name).string();
   };
   // Inside the header: nothing to read, an error naming the file.
-  const CliRun header = Mimic("info " + cut("header.c3d", 300));
+  const CliRun header = Mimic({"info", cut("header.c3d", 300)});
   EXPECT_NE(header.exit_code, 0);
   EXPECT_NE(header.output.find("header.c3d"), std::string::npos) << header.output;
   // Inside the data: the complete frames, and a warning saying where the file ends.
-  const CliRun data = Mimic("info --json " + cut("data.c3d", 100000));
+  const CliRun data = Mimic({"info", "--json", cut("data.c3d", 100000)});
   ASSERT_EQ(data.exit_code, 0) << data.output;
   const auto s = nlohmann::json::parse(data.output);
   EXPECT_EQ(s["frames_declared"], 450);
@@ -74,7 +84,7 @@ TEST(MimicCli, ConvertWritesEachFormat) {
   mimic::testing::TempDir dir;
   for (const char* ext : {"c3d", "trc", "csv"}) {
     const auto out = dir / (std::string("walk.") + ext);
-    const CliRun run = Mimic("convert " + Sample("motionanalysis_cortex_Walk1") + " " + out.string());
+    const CliRun run = Mimic({"convert", Sample("motionanalysis_cortex_Walk1"), out.string()});
     ASSERT_EQ(run.exit_code, 0) << run.output;
     EXPECT_GT(std::filesystem::file_size(out), 10000u) << ext;
   }
@@ -82,15 +92,14 @@ TEST(MimicCli, ConvertWritesEachFormat) {
   ASSERT_TRUE(back.ok());
   EXPECT_EQ(back->session.frame_count(), 151);
   EXPECT_EQ(back->session.events.size(), 8u);
-  const CliRun bad =
-      Mimic("convert " + Sample("motionanalysis_cortex_Walk1") + " " + (dir / "walk.xyz").string());
+  const CliRun bad = Mimic({"convert", Sample("motionanalysis_cortex_Walk1"), (dir / "walk.xyz").string()});
   EXPECT_NE(bad.exit_code, 0);
   EXPECT_NE(bad.output.find("unknown output format"), std::string::npos);
 }
 
 TEST(MimicCli, DemoReplaysAndRecordsTheBundledTake) {
   mimic::testing::TempDir dir;
-  const CliRun run = Mimic("demo --speed 0 --out " + dir.path().string());
+  const CliRun run = Mimic({"demo", "--speed", "0", "--out", dir.path().string()});
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("replayed 3000 frames"), std::string::npos) << run.output;
   EXPECT_NE(run.output.find("dropped 0"), std::string::npos) << run.output;
@@ -105,10 +114,10 @@ TEST(MimicCli, DemoReplaysAndRecordsTheBundledTake) {
 }
 
 TEST(MimicCli, HelpListsTheCommands) {
-  const CliRun run = Mimic("--help");
+  const CliRun run = Mimic({"--help"});
   EXPECT_EQ(run.exit_code, 0);
   for (const char* cmd : {"info", "convert", "demo"}) EXPECT_NE(run.output.find(cmd), std::string::npos);
-  EXPECT_NE(Mimic("no-such-command").exit_code, 0);
+  EXPECT_NE(Mimic({"no-such-command"}).exit_code, 0);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -261,6 +262,104 @@ TEST(C3dStreamWriter, KeepsEventsAddedWhileRecording) {
   ASSERT_EQ(take->info.header.events.size(), 2u);
   EXPECT_EQ(take->info.header.events[0].label, "Blin");
   EXPECT_EQ(take->session.frame_count(), 300);
+}
+
+TEST(C3dStreamWriter, NumbersFromFrameZero) {
+  TempDir dir;
+  auto writer = C3dStreamWriter::Create(dir / "zero.c3d", Layout(2, 120.0));
+  ASSERT_TRUE(writer.ok());
+  for (int64_t f = 0; f < 3; ++f) ASSERT_TRUE(writer->Append(PatternFrame(f, 2)).ok());
+  ASSERT_TRUE(writer->Close().ok());
+  auto take = ReadC3d(dir / "zero.c3d");
+  ASSERT_TRUE(take.ok());
+  EXPECT_EQ(take->session.first_frame_number, 0);
+  ASSERT_EQ(take->session.frame_count(), 3);
+  ExpectPattern(take->session, 2);
+}
+
+TEST(C3dStreamWriter, NeverMakesUpAnalogSamples) {
+  TempDir dir;
+  Session layout = Layout(1, 100.0);
+  layout.analog.rate_hz = 1000.0;
+  layout.analog.samples_per_frame = 10;
+  layout.analog.channels.resize(2);
+  auto writer = C3dStreamWriter::Create(dir / "analog.c3d", layout);
+  ASSERT_TRUE(writer.ok());
+  const Status missing = writer->Append(PatternFrame(1, 1));
+  EXPECT_EQ(missing.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(missing.message().find("expects 20"), std::string::npos) << missing.message();
+  const std::vector<float> samples(20, 0.5f);
+  EXPECT_TRUE(writer->Append(PatternFrame(1, 1), samples).ok());
+  ASSERT_TRUE(writer->Close().ok());
+}
+
+// A disk that fills mid-take: the writer stops, says why, and keeps what was durable in the
+// .partial instead of renaming a damaged take into place.
+TEST(C3dStreamWriter, StopsAndKeepsThePartialAfterAWriteError) {
+  TempDir dir;
+  const auto path = dir / "full.c3d";
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    ::signal(SIGXFSZ, SIG_IGN);  // writes past the limit fail with EFBIG instead of killing
+    rlimit limit{200000, 200000};
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    C3dWriteOptions options;
+    options.flush_interval_s = 0.1;
+    auto writer = C3dStreamWriter::Create(path, Layout(20, 100.0), options);
+    if (!writer.ok()) ::_exit(2);
+    int64_t f = 1;
+    while (writer->Append(PatternFrame(f, 20)).ok()) ++f;
+    if (writer->error().ok()) ::_exit(3);
+    // Space comes back; the writer still refuses, so no frame lands out of place.
+    limit = {RLIM_INFINITY, RLIM_INFINITY};
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    if (writer->Append(PatternFrame(f + 1, 20)).code() != StatusCode::kFailedPrecondition) ::_exit(4);
+    if (writer->Close().ok()) ::_exit(5);
+    ::_exit(0);
+  }
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_FALSE(std::filesystem::exists(path));
+  auto take = ReadC3d(dir / "full.c3d.partial");
+  ASSERT_TRUE(take.ok()) << take.status().ToString();
+  EXPECT_GT(take->session.frame_count(), 0);
+  for (int64_t f = 0; f < take->session.frame_count(); ++f) ExpectPattern(take->session, f);
+}
+
+TEST(C3dStreamWriter, SaysWhenEventsDoNotFit) {
+  TempDir dir;
+  auto writer = C3dStreamWriter::Create(dir / "many-events.c3d", Layout(2, 100.0));
+  ASSERT_TRUE(writer.ok());
+  for (int64_t f = 1; f <= 10; ++f) ASSERT_TRUE(writer->Append(PatternFrame(f, 2)).ok());
+  for (int i = 0; i < 300; ++i) writer->AddEvent({"E" + std::to_string(i), "General", "", 0.01 * i});
+  const Status closed = writer->Close();
+  EXPECT_FALSE(closed.ok());
+  EXPECT_NE(closed.message().find("take saved"), std::string::npos) << closed.message();
+  auto take = ReadC3d(dir / "many-events.c3d");
+  ASSERT_TRUE(take.ok()) << take.status().ToString();
+  EXPECT_EQ(take->session.frame_count(), 10);
+  EXPECT_FALSE(take->session.events.empty());
+  EXPECT_LE(take->session.events.size(), 255u);
+}
+
+TEST(WriteC3d, CarriesGroupsWhateverTheirCase) {
+  auto source = ReadC3d(mimic::testing::TestDataDir() / "c3d" / "naturalpoint_Facial-Sing.c3d");
+  ASSERT_TRUE(source.ok());
+  C3dParameters params = source->info.parameters;
+  for (auto& g : params.groups) {
+    if (g.name == "POINT") g.name = "Point";
+  }
+  TempDir dir;
+  C3dWriteOptions options;
+  options.carry_parameters = &params;
+  const Status written = WriteC3d(dir / "case.c3d", source->session, options);
+  ASSERT_TRUE(written.ok()) << written.ToString();
+  auto copy = ReadC3d(dir / "case.c3d");
+  ASSERT_TRUE(copy.ok());
+  EXPECT_EQ(copy->session.frame_count(), 3000);
 }
 
 TEST(WriteC3d, LabelsPast255GoToLabels2) {

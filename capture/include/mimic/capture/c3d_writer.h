@@ -75,13 +75,20 @@ class C3dStreamWriter {
 
   int64_t frames_written() const { return frames_; }
   int64_t frames_durable() const { return frames_durable_; }
+  // The error that stopped recording, or Ok.
+  const Status& error() const { return error_; }
   const std::filesystem::path& partial_path() const { return partial_path_; }
 
  private:
   C3dStreamWriter() = default;
-  Status WriteAll(std::span<const uint8_t> bytes);
+  Status WriteAt(uint64_t offset, std::span<const uint8_t> bytes);
+  Status WriteParameterSection();
   Status PatchCounts();
   Status Sync();
+  // Records the first I/O error: after it the writer refuses frames and keeps the .partial.
+  Status Fail(Status status);
+  Status CheckWritable() const;
+  Status CheckFrame(size_t markers, size_t analog_values) const;
   void EncodeMarkers(std::span<const MarkerPoint> markers);
 
   // The open .partial; a moved-from writer holds none, so its destructor does nothing.
@@ -98,8 +105,7 @@ class C3dStreamWriter {
   Session layout_;
   double scale_ = 0.1;
   uint64_t parameter_blocks_ = 0;  // including the spare ones
-  uint64_t data_offset_ = 0;
-  uint64_t file_bytes_ = 0;
+  uint64_t file_bytes_ = 0;        // end of the durable data
   int64_t frames_ = 0;
   int64_t frames_durable_ = 0;
   int64_t frames_per_flush_ = 120;
@@ -109,6 +115,7 @@ class C3dStreamWriter {
   // Byte offsets, in the file, of the values patched at each flush.
   uint64_t frames_at_ = 0, long_frames_at_ = 0, trial_start_at_ = 0, trial_end_at_ = 0;
   bool sealed_ = false;
+  Status error_;
 };
 
 }  // namespace mimic::capture

@@ -50,9 +50,11 @@ class SpscRing {
     return true;
   }
 
-  // Approximate when called while the other side is running.
+  // Approximate when called while the other side is running. Tail is read first: head only grows
+  // and never passes a later tail, so the difference cannot wrap.
   size_t size() const {
-    return head_.load(std::memory_order_acquire) - tail_.load(std::memory_order_acquire);
+    const size_t tail = tail_.load(std::memory_order_acquire);
+    return head_.load(std::memory_order_acquire) - tail;
   }
 
  private:
