@@ -64,8 +64,10 @@ class ObjParser {
     Fields fields(line);
     std::string_view keyword;
     if (!fields.Next(&keyword) || keyword.front() == '#') return Status::Ok();
-    if (keyword == "v") return ParseVertex(fields);
-    if (keyword == "vt") return ParseUv(fields);
+    if (keyword == "v")
+      return ParseVector<3>(fields, &mesh_.positions, "vertex needs three finite coordinates");
+    if (keyword == "vt")
+      return ParseVector<2>(fields, &mesh_.uvs, "texture coordinate needs two finite values");
     if (keyword == "f") return ParseFace(fields);
     if (keyword == "usemtl") {
       std::string_view name;
@@ -83,27 +85,15 @@ class ObjParser {
     return Status::Ok();
   }
 
-  Status ParseVertex(Fields& fields) {
-    Eigen::Vector3f p;
-    for (int k = 0; k < 3; ++k) {
+  // Reads N finite numbers into a new element of `out`; trailing values (w, vt's third) are ignored.
+  template <int N>
+  static Status ParseVector(Fields& fields, std::vector<Eigen::Matrix<float, N, 1>>* out, const char* what) {
+    Eigen::Matrix<float, N, 1> v;
+    for (int k = 0; k < N; ++k) {
       std::string_view f;
-      if (!fields.Next(&f) || !ParseFloat(f, &p[k])) {
-        return DataLoss("vertex needs three finite coordinates");
-      }
+      if (!fields.Next(&f) || !ParseFloat(f, &v[k])) return DataLoss(what);
     }
-    mesh_.positions.push_back(p);
-    return Status::Ok();
-  }
-
-  Status ParseUv(Fields& fields) {
-    Eigen::Vector2f t;
-    for (int k = 0; k < 2; ++k) {
-      std::string_view f;
-      if (!fields.Next(&f) || !ParseFloat(f, &t[k])) {
-        return DataLoss("texture coordinate needs two finite values");
-      }
-    }
-    mesh_.uvs.push_back(t);
+    out->push_back(v);
     return Status::Ok();
   }
 
