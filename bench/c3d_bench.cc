@@ -5,6 +5,7 @@
 #include <benchmark/benchmark.h>
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -196,6 +197,51 @@ void BM_RecordStreamDurable(benchmark::State& state) {
   Report(state, fx.bytes, fx.frames);
 }
 
+// The recorder over a long take of 200 markers, frames made on the fly so only the writer's own
+// memory counts: six times MIMIC_BENCH_SECONDS (an hour by default). Reports the process's peak
+// resident size, which must stay flat whatever the length.
+void BM_RecordLongTake200Markers(benchmark::State& state) {
+  const std::filesystem::path take =
+      std::filesystem::temp_directory_path() / ("mimic-bench-long-" + std::to_string(::getpid()) + ".c3d");
+  Session layout;
+  layout.point_rate_hz = kRateHz;
+  for (int i = 0; i < 200; ++i) {
+    std::string label = std::to_string(i);
+    label.insert(0, 1, 'M');
+    layout.labels.push_back(std::move(label));
+  }
+  const int64_t frames = std::llround(6.0 * SessionSeconds() * kRateHz);
+  LabeledFrame frame;
+  frame.markers.resize(200);
+  uint64_t bytes = 0;
+  for (auto _ : state) {
+    std::filesystem::remove(take);
+    auto writer = C3dStreamWriter::Create(take, layout);
+    if (!writer.ok()) {
+      state.SkipWithError(writer.status().ToString().c_str());
+      break;
+    }
+    for (int64_t f = 0; f < frames; ++f) {
+      frame.frame_number = f + 1;
+      for (int i = 0; i < 200; ++i) {
+        frame.markers[size_t(i)] = MarkerPoint::Measured({double(f % 1000), double(i), 1500.0}, 0.3);
+      }
+      if (!writer->Append(frame).ok()) std::abort();
+    }
+    if (!writer->Close().ok()) std::abort();
+    bytes = std::filesystem::file_size(take);
+    std::filesystem::remove(take);
+  }
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  state.counters["take_minutes"] = double(frames) / kRateHz / 60.0;
+  state.counters["peak_rss_MB"] = double(usage.ru_maxrss) / 1024.0;
+  Report(state, bytes, frames);
+}
+
+// First, before any benchmark builds the shared in-memory session, so the peak resident size is
+// the recorder's alone.
+BENCHMARK(BM_RecordLongTake200Markers)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 BENCHMARK(BM_CatToDevNull)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadLoopInProcess)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_ReadC3dSession)
