@@ -17,6 +17,8 @@ option(MIMIC_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 # Where the GPL-licensed sample files live; tests that need them skip when it is absent.
 set(MIMIC_SHARED_C3D_DIR "${PROJECT_SOURCE_DIR}/../shared/data/c3d" CACHE PATH
     "Folder with the externally held C3D samples and their reference dumps")
+set(MIMIC_SHARED_FACE_DIR "${PROJECT_SOURCE_DIR}/../shared/data/face" CACHE PATH
+    "Folder with the face model's artist targets (ict-facekit/*.obj), too large to ship")
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)

@@ -48,6 +48,7 @@ function(mimic_add_test name)
   # names override them.
   target_compile_definitions(${name} PRIVATE
     MIMIC_TEST_DATA_DEFAULT="${PROJECT_SOURCE_DIR}/tests/data"
-    MIMIC_SHARED_C3D_DIR_DEFAULT="${MIMIC_SHARED_C3D_DIR}")
+    MIMIC_SHARED_C3D_DIR_DEFAULT="${MIMIC_SHARED_C3D_DIR}"
+    MIMIC_SHARED_FACE_DIR_DEFAULT="${MIMIC_SHARED_FACE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -31,11 +31,12 @@ TEST_F(ShippedHeadTest, HasTheIctPartsAndCounts) {
   EXPECT_EQ(mesh_->triangles.size(), 25836u * 2 + 548u);
   EXPECT_EQ(mesh_->triangle_uvs.size(), mesh_->triangles.size());
   EXPECT_EQ(mesh_->materials.size(), 12u);
-  const MeshPart* teeth = mesh_->FindPart("teeth");
+  const MeshPart* teeth = mesh_->FindPart("lower_teeth");
   ASSERT_NE(teeth, nullptr);
-  EXPECT_EQ(teeth->first_vertex, 17039u);
+  EXPECT_EQ(teeth->first_vertex, 19247u);
   EXPECT_TRUE(teeth->Contains(21450));
   EXPECT_FALSE(teeth->Contains(21451));
+  EXPECT_FALSE(teeth->Contains(19246));
   EXPECT_EQ(mesh_->FindPart("no_such_part"), nullptr);
 }
 

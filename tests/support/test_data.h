@@ -20,4 +20,13 @@ inline std::filesystem::path SharedC3dDir() {
   return dir;
 }
 
+// The face model's artist targets (expression OBJs), kept outside the repository for size; empty
+// when absent, and the tests that need them skip.
+inline std::filesystem::path SharedFaceDir() {
+  const char* dir = std::getenv("MIMIC_SHARED_FACE_DIR");
+  if (dir == nullptr) dir = MIMIC_SHARED_FACE_DIR_DEFAULT;
+  if (!std::filesystem::is_directory(dir)) return {};
+  return dir;
+}
+
 }  // namespace mimic::testing
