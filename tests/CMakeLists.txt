@@ -21,6 +21,6 @@ target_compile_definitions(app_test PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>")
 add_dependencies(app_test mimic)
 
 mimic_add_test(face_test
-  SOURCES face/obj_mesh_test.cc face/face_mesh_test.cc face/jaw_test.cc
+  SOURCES face/obj_mesh_test.cc face/face_mesh_test.cc face/jaw_test.cc face/eyes_test.cc
   DEPS mimic::face mimic_test_support)
 target_compile_definitions(face_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")

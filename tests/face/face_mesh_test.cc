@@ -4,26 +4,16 @@
 
 #include <fstream>
 
+#include "support/ict_head.h"
 #include "support/temp_dir.h"
 
 namespace mimic::face {
 namespace {
 
-std::filesystem::path ShippedHead() {
-  return std::filesystem::path(MIMIC_ASSET_DIR) / "face" / "ict" / "generic_neutral_mesh.obj";
-}
-
 class ShippedHeadTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    auto loaded = LoadFaceMesh(ShippedHead(), IctFaceParts(), 10.0f);
-    ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
-    mesh_ = new FaceMesh(std::move(loaded.value()));
-  }
-  static void TearDownTestSuite() { delete mesh_; }
-  static FaceMesh* mesh_;
+  const FaceMesh* mesh_ = &mimic::testing::ShippedIctHead();
 };
-FaceMesh* ShippedHeadTest::mesh_ = nullptr;
 
 TEST_F(ShippedHeadTest, HasTheIctPartsAndCounts) {
   EXPECT_EQ(mesh_->rest_positions_mm.size(), 26719u);

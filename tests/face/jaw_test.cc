@@ -5,14 +5,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "support/ict_head.h"
 #include "support/test_data.h"
 
 namespace mimic::face {
 namespace {
-
-std::filesystem::path ShippedHead() {
-  return std::filesystem::path(MIMIC_ASSET_DIR) / "face" / "ict" / "generic_neutral_mesh.obj";
-}
 
 TEST(JawTransform, RotatesAboutTheHinge) {
   const JawHinge hinge = IctJawHinge();
@@ -35,9 +32,8 @@ TEST(RotateWithJaw, LowerTeethFollowTheIctJawOpenTarget) {
   const auto shared = mimic::testing::SharedFaceDir();
   if (shared.empty())
     GTEST_SKIP() << "the ICT targets are kept outside the repository; set MIMIC_SHARED_FACE_DIR";
-  auto neutral = LoadFaceMesh(ShippedHead(), IctFaceParts(), 10.0f);
+  const FaceMesh* neutral = &mimic::testing::ShippedIctHead();
   auto target = LoadFaceMesh(shared / "ict-facekit" / "jawOpen.obj", IctFaceParts(), 10.0f);
-  ASSERT_TRUE(neutral.ok()) << neutral.status().ToString();
   ASSERT_TRUE(target.ok()) << target.status().ToString();
   const MeshPart& lower = *neutral->FindPart("lower_teeth");
   const MeshPart& upper = *neutral->FindPart("upper_teeth");

@@ -1,0 +1,60 @@
+#include "mimic/face/eyes.h"
+
+#include <Eigen/Dense>
+#include <cmath>
+
+namespace mimic::face {
+
+Result<Eyeball> FitEyeball(const FaceMesh& mesh, const MeshPart& part, uint32_t sclera_vertices) {
+  if (sclera_vertices < 4 || sclera_vertices >= part.vertex_count ||
+      part.first_vertex + part.vertex_count > mesh.rest_positions_mm.size()) {
+    return InvalidArgument("eyeball '" + part.name +
+                           "': needs at least 4 sclera vertices and an iris after them");
+  }
+  // |p|^2 = 2 c.p + (r^2 - |c|^2) is linear in c and k = r^2 - |c|^2.
+  Eigen::MatrixXd a(sclera_vertices, 4);
+  Eigen::VectorXd b(sclera_vertices);
+  for (uint32_t i = 0; i < sclera_vertices; ++i) {
+    const Eigen::Vector3d p = mesh.rest_positions_mm[part.first_vertex + i].cast<double>();
+    a.row(i) << 2.0 * p.x(), 2.0 * p.y(), 2.0 * p.z(), 1.0;
+    b(i) = p.squaredNorm();
+  }
+  const Eigen::Vector4d x = a.colPivHouseholderQr().solve(b);
+  const Eigen::Vector3d centre = x.head<3>();
+  const double r2 = x(3) + centre.squaredNorm();
+  if (!(r2 > 0.0) || !centre.allFinite()) {
+    return DataLoss("eyeball '" + part.name + "': its sclera vertices do not lie on a sphere");
+  }
+  Eyeball eye;
+  eye.part = part;
+  eye.centre_mm = centre.cast<float>();
+  eye.radius_mm = float(std::sqrt(r2));
+  Eigen::Vector3d iris = Eigen::Vector3d::Zero();
+  for (uint32_t v = part.first_vertex + sclera_vertices; v < part.first_vertex + part.vertex_count; ++v) {
+    iris += mesh.rest_positions_mm[v].cast<double>();
+  }
+  iris /= double(part.vertex_count - sclera_vertices);
+  const Eigen::Vector3d gaze = iris - centre;
+  if (!(gaze.norm() > 1e-6)) return DataLoss("eyeball '" + part.name + "': its iris sits at the centre");
+  eye.rest_gaze = gaze.normalized().cast<float>();
+  return eye;
+}
+
+Eigen::Quaternionf GazeRotation(const Eyeball& eye, const Eigen::Vector3f& target_mm) {
+  const Eigen::Vector3f to_target = target_mm - eye.centre_mm;
+  if (!(to_target.norm() > 1e-3f)) return Eigen::Quaternionf::Identity();
+  return Eigen::Quaternionf::FromTwoVectors(eye.rest_gaze, to_target.normalized());
+}
+
+void RotateEyeball(const Eyeball& eye,
+                   const Eigen::Quaternionf& rotation,
+                   std::span<const Eigen::Vector3f> rest,
+                   std::span<Eigen::Vector3f> out) {
+  const Eigen::Matrix3f r = rotation.toRotationMatrix();
+  const uint32_t end = eye.part.first_vertex + eye.part.vertex_count;
+  for (uint32_t v = eye.part.first_vertex; v < end && v < rest.size(); ++v) {
+    out[v] = eye.centre_mm + r * (rest[v] - eye.centre_mm);
+  }
+}
+
+}  // namespace mimic::face
