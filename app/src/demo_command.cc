@@ -88,14 +88,15 @@ int RunDemo(const DemoArgs& args) {
   }
 
   const size_t markers = source->layout().marker_count();
-  SpscRing<LabeledFrame> ring(256);
+  LabeledFrame prototype;
+  prototype.markers.resize(markers);
+  SpscRing<LabeledFrame> ring(256, prototype);
   const double rate_hz = std::max(source->layout().point_rate_hz, 1.0);
-  SpscRing<LabeledFrame> record_ring(size_t(rate_hz * 10.0 * std::max(args.speed, 1.0)) + 1);
+  SpscRing<LabeledFrame> record_ring(size_t(rate_hz * 10.0 * std::max(args.speed, 1.0)) + 1, prototype);
   CaptureCounters counters;
   std::string capture_error;
   std::jthread capture([&] {
-    LabeledFrame frame;
-    frame.markers.reserve(markers);
+    LabeledFrame frame = prototype;
     while (true) {
       auto more = source->Next(&frame);
       if (!more.ok()) {
@@ -120,8 +121,7 @@ int RunDemo(const DemoArgs& args) {
 
   Status record_status;
   std::jthread record([&] {
-    LabeledFrame frame;
-    frame.markers.reserve(markers);
+    LabeledFrame frame = prototype;
     while (true) {
       if (!record_ring.TryPop(&frame)) {
         if (counters.done && record_ring.size() == 0) break;
@@ -133,12 +133,12 @@ int RunDemo(const DemoArgs& args) {
     if (record_status.ok()) record_status = recorder->Close();
   });
 
-  LabeledFrame frame;
-  frame.markers.reserve(markers);
+  LabeledFrame frame = prototype;
   MarkerFrame unlabeled;
   unlabeled.points.reserve(markers);
   std::vector<double> latencies_ms;
-  latencies_ms.reserve(4096);
+  // A second's worth of samples at most: the health line never allocates on the pipeline thread.
+  latencies_ms.reserve(16384);
   int64_t processed = 0, processed_at_report = 0, points_seen = 0;
   auto last_report = std::chrono::steady_clock::now();
   const auto start = last_report;
@@ -173,7 +173,9 @@ int RunDemo(const DemoArgs& args) {
     }
     capture::Unlabel(frame, &unlabeled);
     points_seen += int64_t(unlabeled.points.size());
-    latencies_ms.push_back(double(capture::SteadyNowNs() - frame.arrival_time_ns) * 1e-6);
+    if (latencies_ms.size() < latencies_ms.capacity()) {
+      latencies_ms.push_back(double(capture::SteadyNowNs() - frame.arrival_time_ns) * 1e-6);
+    }
     ++processed;
     if (std::chrono::steady_clock::now() - last_report >= std::chrono::seconds(1)) report(false);
   }

@@ -26,6 +26,20 @@ TEST(SpscRing, RoundsCapacityAndRefusesWhenFull) {
   EXPECT_FALSE(ring.TryPop(&v));
 }
 
+TEST(SpscRing, SlotsStartWithThePrototypesStorage) {
+  MarkerFrame prototype;
+  prototype.points.resize(10);
+  SpscRing<MarkerFrame> ring(4, prototype);
+  MarkerFrame small;
+  small.points.resize(3);
+  ASSERT_TRUE(ring.TryPush(small));
+  MarkerFrame out;
+  ASSERT_TRUE(ring.TryPop(&out));
+  EXPECT_EQ(out.points.size(), 3u);
+  // The copy went into the slot's preallocated storage, which the pop handed over.
+  EXPECT_GE(out.points.capacity(), 10u);
+}
+
 // Run under TSan in CI: every frame arrives once, in order, across two threads.
 TEST(SpscRing, DeliversInOrderAcrossThreads) {
   SpscRing<MarkerFrame> ring(64);

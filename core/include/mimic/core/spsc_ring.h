@@ -1,7 +1,7 @@
 // Bounded single-producer single-consumer queue for passing frames between pipeline threads.
-// Slots are preallocated and reused, so pushing a frame whose vectors already have capacity does
-// not allocate. Neither side ever blocks: a full ring refuses the push and the producer counts the
-// drop (live stages prefer the newest frame), an empty ring refuses the pop.
+// Slots are preallocated from a prototype and reused, so pushing a frame no larger than the
+// prototype does not allocate, from the first push on. Neither side ever blocks: a full ring refuses the push
+// and the producer counts the drop (live stages prefer the newest frame), an empty ring refuses the pop.
 #pragma once
 
 #include <atomic>
@@ -14,11 +14,12 @@ namespace mimic {
 template <typename T>
 class SpscRing {
  public:
-  // Capacity is rounded up to a power of two.
-  explicit SpscRing(size_t capacity) {
+  // Capacity is rounded up to a power of two. Every slot starts as a copy of `prototype`: give it
+  // the largest frame expected (e.g. markers sized to the take) so its storage is in place.
+  explicit SpscRing(size_t capacity, const T& prototype = T()) {
     size_t n = 1;
     while (n < capacity) n <<= 1;
-    slots_.resize(n);
+    slots_.assign(n, prototype);
     mask_ = n - 1;
   }
 
