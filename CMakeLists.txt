@@ -29,10 +29,12 @@ list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(MimicTargets)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(capture)
 add_subdirectory(face)
+add_subdirectory(viewer)
 add_subdirectory(app)
 
 if(MIMIC_BUILD_TESTS)

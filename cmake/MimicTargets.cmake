@@ -2,6 +2,10 @@
 
 set(MIMIC_WARNING_FLAGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wcast-align
     -Woverloaded-virtual -Wimplicit-fallthrough)
+# GCC 12 at -O3 reports -Wrestrict inside libstdc++ for `"text" + std::string` (GCC bug 105329).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  list(APPEND MIMIC_WARNING_FLAGS -Wno-restrict)
+endif()
 if(MIMIC_WERROR)
   list(APPEND MIMIC_WARNING_FLAGS -Werror)
 endif()

@@ -22,5 +22,15 @@ add_dependencies(app_test mimic)
 
 mimic_add_test(face_test
   SOURCES face/obj_mesh_test.cc face/face_mesh_test.cc face/jaw_test.cc face/eyes_test.cc
-  DEPS mimic::face mimic_test_support)
+    face/rig_test.cc face/rig_targets_test.cc face/animation_test.cc
+  DEPS mimic::face mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(face_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+
+mimic_add_test(viewer_test
+  SOURCES viewer/image_test.cc viewer/camera_test.cc viewer/offscreen_test.cc
+  DEPS mimic::viewer mimic_test_support)
+target_compile_definitions(viewer_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+# Its own binary: the GLX driver GLFW loads leaks and is unloaded before LeakSanitizer looks.
+if(MIMIC_VIEWER_HAS_WINDOW)
+  mimic_add_test(viewer_window_test SOURCES viewer/window_test.cc DEPS mimic::viewer)
+endif()

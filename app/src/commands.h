@@ -13,6 +13,9 @@ namespace mimic::app {
 void AddInfoCommand(CLI::App& cli, int* exit_code);
 void AddConvertCommand(CLI::App& cli, int* exit_code);
 void AddDemoCommand(CLI::App& cli, int* exit_code);
+void AddPoseCommand(CLI::App& cli, int* exit_code);
+void AddGalleryCommand(CLI::App& cli, int* exit_code);
+void AddAnimateCommand(CLI::App& cli, int* exit_code);
 
 // The folder of shipped assets (face model, bundled takes): $MIMIC_ASSETS, else next to an
 // installed binary, else the source tree it was built from.

@@ -14,6 +14,9 @@ int main(int argc, char** argv) {
   mimic::app::AddInfoCommand(cli, &exit_code);
   mimic::app::AddConvertCommand(cli, &exit_code);
   mimic::app::AddDemoCommand(cli, &exit_code);
+  mimic::app::AddPoseCommand(cli, &exit_code);
+  mimic::app::AddGalleryCommand(cli, &exit_code);
+  mimic::app::AddAnimateCommand(cli, &exit_code);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

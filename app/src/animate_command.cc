@@ -1,0 +1,167 @@
+// `mimic animate --keys KEYS.json --out DIR|FILE.mp4 [--fps 30]`: keyed muscles, procedural eyes
+// and the tongue moving between viseme poses, rendered as PNG frames or an MP4 through ffmpeg.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "commands.h"
+#include "face_render.h"
+#include "mimic/face/animation.h"
+
+namespace mimic::app {
+namespace {
+
+bool OnPath(const std::string& program) {
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path == nullptr ? "" : path);
+  std::string dir;
+  while (std::getline(dirs, dir, ':')) {
+    if (!dir.empty() && access((std::filesystem::path(dir) / program).c_str(), X_OK) == 0) return true;
+  }
+  return false;
+}
+
+std::string Quoted(const std::string& s) {
+  std::string out = "'";
+  for (char c : s) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+// Frames go either to numbered PNGs in a folder or down a pipe into ffmpeg's H.264 encoder.
+class FrameSink {
+ public:
+  static Result<std::unique_ptr<FrameSink>> Open(const std::filesystem::path& out,
+                                                 int width,
+                                                 int height,
+                                                 int fps) {
+    std::unique_ptr<FrameSink> sink(new FrameSink);
+    sink->out_ = out;
+    if (out.extension() == ".mp4") {
+      if (!OnPath("ffmpeg"))
+        return Unsupported(
+            "writing MP4 needs ffmpeg (Debian package ffmpeg); or give a folder for PNG frames");
+      const std::string command =
+          "ffmpeg -hide_banner -loglevel error -y -f rawvideo -pix_fmt rgba -s " + std::to_string(width) +
+          "x" + std::to_string(height) + " -r " + std::to_string(fps) +
+          " -i - -c:v libx264 -pix_fmt yuv420p -movflags +faststart " + Quoted(out.string());
+      sink->pipe_ = popen(command.c_str(), "w");
+      if (sink->pipe_ == nullptr) return IoError("cannot start ffmpeg for " + out.string());
+    } else {
+      std::error_code ec;
+      std::filesystem::create_directories(out, ec);
+      if (ec) return IoError(out.string() + ": cannot create the folder: " + ec.message());
+    }
+    return sink;
+  }
+
+  ~FrameSink() {
+    if (pipe_ != nullptr) pclose(pipe_);
+  }
+
+  Status Write(const viewer::Image& image) {
+    ++frames_;
+    if (pipe_ != nullptr) {
+      if (std::fwrite(image.rgba.data(), 1, image.rgba.size(), pipe_) != image.rgba.size()) {
+        return IoError(out_.string() + ": ffmpeg stopped taking frames at frame " + std::to_string(frames_));
+      }
+      return Status::Ok();
+    }
+    std::ostringstream name;
+    name << "frame_" << std::setw(5) << std::setfill('0') << (frames_ - 1) << ".png";
+    return viewer::WritePng(out_ / name.str(), image);
+  }
+
+  Status Close() {
+    if (pipe_ == nullptr) return Status::Ok();
+    const int status = pclose(pipe_);
+    pipe_ = nullptr;
+    if (status != 0)
+      return IoError(out_.string() + ": ffmpeg failed (exit status " + std::to_string(status) + ")");
+    return Status::Ok();
+  }
+
+ private:
+  FrameSink() = default;
+  std::filesystem::path out_;
+  FILE* pipe_ = nullptr;
+  int frames_ = 0;
+};
+
+}  // namespace
+
+void AddAnimateCommand(CLI::App& cli, int* exit_code) {
+  auto* cmd = cli.add_subcommand("animate",
+                                 "Render keyed muscle animation with procedural eyes to PNG frames or MP4");
+  static std::string keys_path, out, view_name = "front", size = "640x480";
+  static int fps = 30;
+  static bool muscles = false;
+  cmd->add_option("--keys", keys_path, "KEYS.json: muscle, bulge and tongue keys")->required();
+  cmd->add_option("--out", out, "A folder for PNG frames, or FILE.mp4")->required();
+  cmd->add_option("--fps", fps, "Frames per second")->check(CLI::Range(1, 120));
+  cmd->add_option("--view", view_name, "front, side or three-quarter");
+  cmd->add_option("--size", size, "Frame size WIDTHxHEIGHT (even numbers for MP4)");
+  cmd->add_flag("--muscles", muscles, "Draw the muscles over the skin, the active ones in yellow");
+  cmd->callback([exit_code] {
+    auto fail = [&](const Status& s) {
+      std::cerr << "mimic animate: " << s.ToString() << "\n";
+      *exit_code = 1;
+    };
+    auto view = viewer::ParseView(view_name);
+    if (!view.ok()) return fail(view.status());
+    auto dims = ParseImageSize(size);
+    if (!dims.ok()) return fail(dims.status());
+    if (std::filesystem::path(out).extension() == ".mp4" && (dims->first % 2 != 0 || dims->second % 2 != 0)) {
+      return fail(InvalidArgument("size " + size + ": MP4 (H.264, 4:2:0) needs an even width and height"));
+    }
+    auto shipped = LoadShippedFace();
+    if (!shipped.ok()) return fail(shipped.status());
+    const face::FaceRig& rig = *shipped->rig;
+    auto keys = face::ReadKeyedAnimation(keys_path, rig);
+    if (!keys.ok()) return fail(keys.status());
+    auto renderer = FaceImageRenderer::Create(rig, view.value(), dims->first, dims->second);
+    if (!renderer.ok()) return fail(renderer.status());
+    auto sink = FrameSink::Open(out, dims->first, dims->second, fps);
+    if (!sink.ok()) return fail(sink.status());
+
+    face::EyeMotion eyes(keys->eye_seed);
+    face::TongueMotion tongue(rig.definition().tongue);
+    const int frames = int(std::ceil(keys->duration_s * fps)) + 1;
+    face::RigState state;
+    size_t tongue_key = 0;
+    const face::TonguePose rest_tongue;
+    for (int frame = 0; frame < frames; ++frame) {
+      const double t = double(frame) / fps;
+      face::RigPose pose = rig.NeutralPose();
+      keys->SampleMuscles(t, &pose);
+      if (keys->procedural_eyes) {
+        const auto eye = eyes.At(t);
+        pose.blink_l = pose.blink_r = eye.blink;
+        pose.gaze_target_mm = face::EyeMotion::GazeTarget(eye);
+      }
+      while (tongue_key < keys->tongue.size() && keys->tongue[tongue_key].time_s <= t) ++tongue_key;
+      const face::TonguePose& target =
+          tongue_key == 0 ? rest_tongue
+                          : rig.definition().tongue.visemes.at(keys->tongue[tongue_key - 1].viseme);
+      pose.tongue = tongue.Step(target, frame == 0 ? 0.0f : 1.0f / float(fps));
+      rig.Evaluate(pose, &state);
+      std::vector<bool> highlighted;
+      if (muscles) {
+        for (const auto& a : pose.muscles) highlighted.push_back(a.contraction > 0.01f || a.bulge > 0.01f);
+      }
+      if (Status s = (*sink)->Write((*renderer)->Render(state, highlighted)); !s.ok()) return fail(s);
+      if ((frame + 1) % fps == 0 || frame + 1 == frames) {
+        std::cerr << "animate: frame " << (frame + 1) << "/" << frames << "\n";
+      }
+    }
+    if (Status s = (*sink)->Close(); !s.ok()) return fail(s);
+    std::cout << "wrote " << out << ": " << frames << " frames at " << fps << " fps\n";
+  });
+}
+
+}  // namespace mimic::app

@@ -1,0 +1,118 @@
+#include "face_render.h"
+
+#include <charconv>
+#include <sstream>
+
+#include "commands.h"
+
+namespace mimic::app {
+
+Result<ShippedFace> LoadShippedFace() {
+  const auto dir = AssetDir() / "face" / "ict";
+  auto definition = face::ReadRigDefinition(dir / "rig.json");
+  if (!definition.ok()) return definition.status();
+  auto mesh = face::LoadFaceMesh(dir / definition->mesh, face::IctFaceParts(), definition->unit_to_mm);
+  if (!mesh.ok()) return mesh.status();
+  ShippedFace face;
+  face.mesh = std::make_unique<face::FaceMesh>(std::move(mesh.value()));
+  auto rig = face::FaceRig::Build(*face.mesh, definition.value());
+  if (!rig.ok()) return rig.status();
+  face.rig = std::make_unique<face::FaceRig>(std::move(rig.value()));
+  return face;
+}
+
+Result<std::pair<int, int>> ParseImageSize(const std::string& text) {
+  const auto x = text.find('x');
+  int w = 0, h = 0;
+  if (x != std::string::npos) {
+    const char* end = text.data() + text.size();
+    const auto a = std::from_chars(text.data(), text.data() + x, w);
+    const auto b = std::from_chars(text.data() + x + 1, end, h);
+    if (a.ec == std::errc() && a.ptr == text.data() + x && b.ec == std::errc() && b.ptr == end && w >= 16 &&
+        h >= 16 && w <= 8192 && h <= 8192) {
+      return std::pair{w, h};
+    }
+  }
+  return InvalidArgument("size '" + text + "': expected WIDTHxHEIGHT, each 16 to 8192, e.g. 1280x720");
+}
+
+Status ApplyMuscleSettings(const std::string& settings,
+                           const face::FaceRig& rig,
+                           bool bulge,
+                           face::RigPose* pose) {
+  std::stringstream items(settings);
+  std::string item;
+  while (std::getline(items, item, ',')) {
+    if (item.empty()) continue;
+    const auto eq = item.find('=');
+    if (eq == std::string::npos) return InvalidArgument("'" + item + "': expected muscle=value");
+    const std::string name = item.substr(0, eq);
+    float value = 0.0f;
+    const char* end = item.data() + item.size();
+    const auto parsed = std::from_chars(item.data() + eq + 1, end, value);
+    if (parsed.ec != std::errc() || parsed.ptr != end || !(value >= 0.0f && value <= 1.0f)) {
+      return InvalidArgument("'" + item + "': the value must be a number within [0, 1]");
+    }
+    std::vector<uint32_t> muscles;
+    if (auto m = rig.FindMuscle(name)) {
+      muscles.push_back(*m);
+    } else {
+      for (const char* side : {"_l", "_r"}) {
+        if (auto sided = rig.FindMuscle(name + side)) muscles.push_back(*sided);
+      }
+    }
+    if (muscles.empty()) {
+      std::string known;
+      for (const auto& m : rig.muscles()) known += (known.empty() ? "" : ", ") + m.name;
+      return InvalidArgument("'" + name + "' is not a muscle of the rig; it has " + known);
+    }
+    for (uint32_t m : muscles) {
+      if (!rig.muscles()[m].driving)
+        return InvalidArgument("'" + rig.muscles()[m].name + "' is not a driving muscle");
+      (bulge ? pose->muscles[m].bulge : pose->muscles[m].contraction) = value;
+    }
+  }
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<FaceImageRenderer>> FaceImageRenderer::Create(const face::FaceRig& rig,
+                                                                     viewer::View view,
+                                                                     int width,
+                                                                     int height) {
+  std::unique_ptr<FaceImageRenderer> out(new FaceImageRenderer);
+  out->rig_ = &rig;
+  auto context = viewer::OffscreenContext::Create(width, height);
+  if (!context.ok()) return context.status();
+  out->context_ = std::move(context.value());
+  auto renderer = viewer::FaceRenderer::Create(rig.mesh());
+  if (!renderer.ok()) return renderer.status();
+  out->renderer_ = std::move(renderer.value());
+  // Frame the face skin at rest, with room below for an open jaw.
+  const face::MeshPart* skin = rig.mesh().FindPart("face");
+  const auto& rest = rig.mesh().rest_positions_mm;
+  Eigen::AlignedBox3f box =
+      skin == nullptr ? viewer::BoundsOf(rest)
+                      : viewer::BoundsOf(std::span(rest).subspan(skin->first_vertex, skin->vertex_count));
+  box.extend(box.min() - Eigen::Vector3f(0.0f, 15.0f, 0.0f));
+  auto camera = viewer::Camera::Framing(box, view, float(width) / float(height));
+  if (!camera.ok()) return camera.status();
+  out->camera_ = camera.value();
+  return out;
+}
+
+const viewer::Image& FaceImageRenderer::Render(const face::RigState& state,
+                                               const std::vector<bool>& highlighted) {
+  face::ComputeVertexNormals(state.positions_mm, rig_->mesh().triangles, &normals_);
+  viewer::FaceFrame frame;
+  frame.positions_mm = state.positions_mm;
+  frame.normals = normals_;
+  for (size_t m = 0; m < highlighted.size() && m < rig_->muscles().size(); ++m) {
+    frame.muscles.push_back(
+        {state.muscle_positions_mm[m], rig_->muscles()[m].triangles, bool(highlighted[m])});
+  }
+  renderer_->Draw(frame, camera_, context_->width(), context_->height());
+  context_->ReadPixels(&image_);
+  return image_;
+}
+
+}  // namespace mimic::app
