@@ -16,8 +16,9 @@ mimic_add_test(capture_test
 
 mimic_add_test(app_test
   SOURCES app/cli_test.cc
-  DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json)
-target_compile_definitions(app_test PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>")
+  DEPS mimic::capture mimic::viewer mimic_test_support nlohmann_json::nlohmann_json)
+target_compile_definitions(app_test PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>"
+  MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 add_dependencies(app_test mimic)
 
 mimic_add_test(face_test

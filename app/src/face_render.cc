@@ -87,13 +87,18 @@ Result<std::unique_ptr<FaceImageRenderer>> FaceImageRenderer::Create(const face:
   auto renderer = viewer::FaceRenderer::Create(rig.mesh());
   if (!renderer.ok()) return renderer.status();
   out->renderer_ = std::move(renderer.value());
-  // Frame the face skin at rest, with room below for an open jaw.
+  // Frame the front of the face at rest (ahead of the ears, below the hairline), with room for an open
+  // jaw, so the muscles' work fills the picture.
   const face::MeshPart* skin = rig.mesh().FindPart("face");
   const auto& rest = rig.mesh().rest_positions_mm;
-  Eigen::AlignedBox3f box =
-      skin == nullptr ? viewer::BoundsOf(rest)
-                      : viewer::BoundsOf(std::span(rest).subspan(skin->first_vertex, skin->vertex_count));
-  box.extend(box.min() - Eigen::Vector3f(0.0f, 15.0f, 0.0f));
+  Eigen::AlignedBox3f box;
+  if (skin != nullptr) {
+    for (uint32_t v = skin->first_vertex; v < skin->first_vertex + skin->vertex_count; ++v) {
+      if (rest[v].z() > 55.0f && rest[v].y() < 100.0f) box.extend(rest[v]);
+    }
+  }
+  if (box.isEmpty()) box = viewer::BoundsOf(rest);
+  box.extend(box.min() - Eigen::Vector3f(0.0f, 12.0f, 0.0f));
   auto camera = viewer::Camera::Framing(box, view, float(width) / float(height));
   if (!camera.ok()) return camera.status();
   out->camera_ = camera.value();

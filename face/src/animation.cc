@@ -89,6 +89,8 @@ Result<KeyedAnimation> ParseKeyedAnimation(std::string_view text,
     doc = json::parse(text);
   } catch (const json::parse_error& e) {
     return InvalidArgument(std::string(source) + ": not valid JSON at byte " + std::to_string(e.byte));
+  } catch (const json::exception& e) {  // numbers out of range, such as 1e400
+    return InvalidArgument(std::string(source) + ": not valid JSON: " + e.what());
   }
   const std::string path(source);
   if (!doc.is_object() || doc.value("format", "") != "mimic-keys") {

@@ -1,20 +1,21 @@
 #include "mimic/face/eyes.h"
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 namespace mimic::face {
 
-Result<Eyeball> FitEyeball(const FaceMesh& mesh, const MeshPart& part, uint32_t sclera_vertices) {
-  if (sclera_vertices < 4 || sclera_vertices >= part.vertex_count ||
+Result<Eyeball> FitEyeball(const FaceMesh& mesh, const MeshPart& part, uint32_t shell_vertices) {
+  if (shell_vertices < 4 || shell_vertices >= part.vertex_count ||
       part.first_vertex + part.vertex_count > mesh.rest_positions_mm.size()) {
     return InvalidArgument("eyeball '" + part.name +
-                           "': needs at least 4 sclera vertices and an iris after them");
+                           "': needs at least 4 shell vertices and the eyeball after them");
   }
   // |p|^2 = 2 c.p + (r^2 - |c|^2) is linear in c and k = r^2 - |c|^2.
-  Eigen::MatrixXd a(sclera_vertices, 4);
-  Eigen::VectorXd b(sclera_vertices);
-  for (uint32_t i = 0; i < sclera_vertices; ++i) {
+  Eigen::MatrixXd a(shell_vertices, 4);
+  Eigen::VectorXd b(shell_vertices);
+  for (uint32_t i = 0; i < shell_vertices; ++i) {
     const Eigen::Vector3d p = mesh.rest_positions_mm[part.first_vertex + i].cast<double>();
     a.row(i) << 2.0 * p.x(), 2.0 * p.y(), 2.0 * p.z(), 1.0;
     b(i) = p.squaredNorm();
@@ -23,19 +24,22 @@ Result<Eyeball> FitEyeball(const FaceMesh& mesh, const MeshPart& part, uint32_t 
   const Eigen::Vector3d centre = x.head<3>();
   const double r2 = x(3) + centre.squaredNorm();
   if (!(r2 > 0.0) || !centre.allFinite()) {
-    return DataLoss("eyeball '" + part.name + "': its sclera vertices do not lie on a sphere");
+    return DataLoss("eyeball '" + part.name + "': its shell vertices do not lie on a sphere");
   }
   Eyeball eye;
   eye.part = part;
   eye.centre_mm = centre.cast<float>();
   eye.radius_mm = float(std::sqrt(r2));
-  Eigen::Vector3d iris = Eigen::Vector3d::Zero();
-  for (uint32_t v = part.first_vertex + sclera_vertices; v < part.first_vertex + part.vertex_count; ++v) {
-    iris += mesh.rest_positions_mm[v].cast<double>();
+  // The cornea bulges out of the shell's sphere: the gaze runs from the centre through the bulge,
+  // each shell vertex weighted by how far it stands out.
+  Eigen::Vector3d gaze = Eigen::Vector3d::Zero();
+  const double radius = std::sqrt(r2);
+  for (uint32_t i = 0; i < shell_vertices; ++i) {
+    const Eigen::Vector3d d = mesh.rest_positions_mm[part.first_vertex + i].cast<double>() - centre;
+    gaze += std::max(0.0, d.norm() - radius) * d.normalized();
   }
-  iris /= double(part.vertex_count - sclera_vertices);
-  const Eigen::Vector3d gaze = iris - centre;
-  if (!(gaze.norm() > 1e-6)) return DataLoss("eyeball '" + part.name + "': its iris sits at the centre");
+  if (!(gaze.norm() > 1e-9))
+    return DataLoss("eyeball '" + part.name + "': its shell has no cornea bulge to look through");
   eye.rest_gaze = gaze.normalized().cast<float>();
   return eye;
 }

@@ -329,17 +329,24 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
     }
   }
 
-  // The skin that is smoothed, with its neighbours within the skin.
+  // The skin's displacement map: the attachments, then the smoothing passes applied to the map
+  // itself (the smoothing is linear in the muscle deltas). Weights below 1e-4 are dropped.
   {
+    uint32_t total = 0;
+    for (const Muscle& m : rig.muscles_) {
+      rig.muscle_first_.push_back(total);
+      total += uint32_t(m.rest_mm.size());
+    }
     std::vector<int32_t> local(rest.size(), -1);
     for (const MeshPart* part : skin_parts) {
       for (uint32_t v = part->first_vertex; v < part->first_vertex + part->vertex_count; ++v) {
         if (jaw_weight[v] > 0.0f || local[v] >= 0) continue;
-        local[v] = int32_t(rig.smooth_vertices_.size());
-        rig.smooth_vertices_.push_back(v);
+        local[v] = int32_t(rig.skin_vertices_.size());
+        rig.skin_vertices_.push_back(v);
       }
     }
-    std::vector<std::vector<uint32_t>> neighbours(rig.smooth_vertices_.size());
+    const size_t n = rig.skin_vertices_.size();
+    std::vector<std::vector<uint32_t>> neighbours(n);
     for (const auto& t : mesh.triangles) {
       for (int i = 0; i < 3; ++i) {
         const int32_t a = local[t[i]], b = local[t[(i + 1) % 3]];
@@ -348,12 +355,48 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
         neighbours[b].push_back(uint32_t(a));
       }
     }
-    rig.smooth_offsets_.push_back(0);
-    for (auto& n : neighbours) {
-      std::sort(n.begin(), n.end());
-      n.erase(std::unique(n.begin(), n.end()), n.end());
-      rig.smooth_neighbours_.insert(rig.smooth_neighbours_.end(), n.begin(), n.end());
-      rig.smooth_offsets_.push_back(uint32_t(rig.smooth_neighbours_.size()));
+    for (auto& list : neighbours) {
+      std::sort(list.begin(), list.end());
+      list.erase(std::unique(list.begin(), list.end()), list.end());
+    }
+    std::vector<std::vector<SkinWeight>> rows(n);
+    for (const SkinAttachment& s : rig.skin_) {
+      const auto& tri = rig.muscles_[s.muscle].triangles[s.anchor.triangle];
+      for (int k = 0; k < 3; ++k) {
+        rows[local[s.vertex]].push_back(
+            {rig.muscle_first_[s.muscle] + tri[k], s.anchor.weight * s.anchor.barycentric[k]});
+      }
+    }
+    // Each pass: row_i <- (1 - lambda) row_i + lambda mean(rows of i's neighbours), accumulated in
+    // a dense scratch over the muscle vertices.
+    std::vector<float> scratch(total, 0.0f);
+    std::vector<uint32_t> touched;
+    std::vector<std::vector<SkinWeight>> next(n);
+    const float lambda = definition.smoothing_strength;
+    for (int pass = 0; pass < definition.smoothing_passes; ++pass) {
+      for (size_t i = 0; i < n; ++i) {
+        auto add = [&](const std::vector<SkinWeight>& row, float scale) {
+          for (const SkinWeight& w : row) {
+            if (scratch[w.muscle_vertex] == 0.0f) touched.push_back(w.muscle_vertex);
+            scratch[w.muscle_vertex] += scale * w.weight;
+          }
+        };
+        const float own = neighbours[i].empty() ? 1.0f : 1.0f - lambda;
+        add(rows[i], own);
+        for (uint32_t j : neighbours[i]) add(rows[j], lambda / float(neighbours[i].size()));
+        next[i].clear();
+        for (uint32_t mv : touched) {
+          if (std::abs(scratch[mv]) >= 1e-4f) next[i].push_back({mv, scratch[mv]});
+          scratch[mv] = 0.0f;
+        }
+        touched.clear();
+      }
+      std::swap(rows, next);
+    }
+    rig.skin_row_offsets_.push_back(0);
+    for (const auto& row : rows) {
+      rig.skin_weights_.insert(rig.skin_weights_.end(), row.begin(), row.end());
+      rig.skin_row_offsets_.push_back(uint32_t(rig.skin_weights_.size()));
     }
   }
 
@@ -385,7 +428,7 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
     const MuscleSide side = e == 0 ? MuscleSide::kLeft : MuscleSide::kRight;
     auto eyeball_part = RequirePart(mesh, ForSide(definition.eyes.eyeball_part, side), "eyes.eyeball_part");
     if (!eyeball_part.ok()) return eyeball_part.status();
-    auto eye = FitEyeball(mesh, *eyeball_part.value(), definition.eyes.sclera_vertices);
+    auto eye = FitEyeball(mesh, *eyeball_part.value(), definition.eyes.shell_vertices);
     if (!eye.ok()) return eye.status();
     rig.eyes_[e] = eye.value();
     const Eigen::Vector3f c = eye.value().centre_mm;
@@ -571,37 +614,20 @@ void FaceRig::Evaluate(const RigPose& pose, RigState* state) const {
     step_begin = step_end;
   }
 
-  for (const SkinAttachment& s : skin_) {
-    if (state->moved[s.muscle] == 0) continue;
-    state->positions_mm[s.vertex] +=
-        s.anchor.weight * Interpolate(state->muscle_delta_mm[s.muscle],
-                                      muscles_[s.muscle].triangles[s.anchor.triangle],
-                                      s.anchor.barycentric);
-  }
-
-  if (definition_.smoothing_passes > 0 && !state->order.empty()) {
-    const size_t n = smooth_vertices_.size();
-    state->skin_delta_mm.resize(n);
-    state->smoothed_mm.resize(n);
-    for (size_t i = 0; i < n; ++i)
-      state->skin_delta_mm[i] = state->positions_mm[smooth_vertices_[i]] - rest[smooth_vertices_[i]];
-    const float lambda = definition_.smoothing_strength;
-    for (int pass = 0; pass < definition_.smoothing_passes; ++pass) {
-      for (size_t i = 0; i < n; ++i) {
-        const uint32_t begin = smooth_offsets_[i], end = smooth_offsets_[i + 1];
-        if (begin == end) {
-          state->smoothed_mm[i] = state->skin_delta_mm[i];
-          continue;
-        }
-        Eigen::Vector3f mean = Eigen::Vector3f::Zero();
-        for (uint32_t k = begin; k < end; ++k) mean += state->skin_delta_mm[smooth_neighbours_[k]];
-        mean /= float(end - begin);
-        state->smoothed_mm[i] = (1.0f - lambda) * state->skin_delta_mm[i] + lambda * mean;
-      }
-      std::swap(state->skin_delta_mm, state->smoothed_mm);
+  if (!state->order.empty()) {
+    auto& all = state->all_muscle_delta_mm;
+    all.resize(muscle_first_.empty() ? 0 : muscle_first_.back() + muscles_.back().rest_mm.size());
+    for (size_t m = 0; m < muscles_.size(); ++m) {
+      std::copy(
+          state->muscle_delta_mm[m].begin(), state->muscle_delta_mm[m].end(), all.begin() + muscle_first_[m]);
     }
-    for (size_t i = 0; i < n; ++i)
-      state->positions_mm[smooth_vertices_[i]] = rest[smooth_vertices_[i]] + state->skin_delta_mm[i];
+    for (size_t i = 0; i < skin_vertices_.size(); ++i) {
+      Eigen::Vector3f d = Eigen::Vector3f::Zero();
+      for (uint32_t k = skin_row_offsets_[i]; k < skin_row_offsets_[i + 1]; ++k) {
+        d += skin_weights_[k].weight * all[skin_weights_[k].muscle_vertex];
+      }
+      state->positions_mm[skin_vertices_[i]] += d;
+    }
   }
 
   // The lips press together but do not pass through each other: a contact pair that would cross

@@ -1,6 +1,7 @@
 #include "mimic/face/rig_definition.h"
 
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
@@ -12,6 +13,9 @@ namespace mimic::face {
 namespace {
 
 using nlohmann::json;
+
+// Vertex indices and counts arrive as floats, exact up to 2^24.
+constexpr int kMaxVertexIndex = 1 << 24;
 
 // Reads fields of one JSON object, remembering the first error with the path to the field, so the
 // parser reads straight through and reports e.g. "rig.json: muscles[3] (zygomatic_major).pull_mm".
@@ -67,6 +71,16 @@ class FieldReader {
       return "";
     }
     return v->get<std::string>();
+  }
+
+  // Checked before converting: a float outside the integer's range does not convert.
+  int WholeNumber(std::string_view field, int min, int max, std::optional<float> fallback = std::nullopt) {
+    const float value = Number(field, fallback);
+    if (!(value >= float(min) && value <= float(max)) || value != std::floor(value)) {
+      Fail(field, "must be a whole number from " + std::to_string(min) + " to " + std::to_string(max));
+      return min;
+    }
+    return int(value);
   }
 
   bool Bool(std::string_view field, bool fallback) {
@@ -155,11 +169,7 @@ void ReadMuscleBody(FieldReader& r, MuscleDefinition* m, bool with_contraction) 
   m->closed = r.Bool("closed", false);
   m->offset_mm = r.Number("offset_mm");
   if (m->offset_mm < 0.0f) r.Fail("offset_mm", "must not be negative");
-  const float subdivisions = r.Number("subdivisions", 0.0f);
-  if (subdivisions < 0.0f || subdivisions > 3.0f || subdivisions != float(int(subdivisions))) {
-    r.Fail("subdivisions", "must be a whole number from 0 to 3");
-  }
-  m->subdivisions = int(subdivisions);
+  m->subdivisions = r.WholeNumber("subdivisions", 0, 3, 0.0f);
   m->influence_mm = r.Positive("influence_mm");
   m->bulge_mm = r.Number("bulge_mm", 0.0f);
   m->connections = r.Strings("connections");
@@ -337,6 +347,9 @@ Result<RigDefinition> ParseRigDefinition(std::string_view json_text, std::string
   } catch (const json::parse_error& e) {
     return InvalidArgument(std::string(source) + ": not valid JSON at byte " + std::to_string(e.byte) + ": " +
                            e.what());
+  } catch (const json::exception& e) {
+    // A number beyond double's range (1e400) is an out_of_range error, not a parse_error.
+    return InvalidArgument(std::string(source) + ": not valid JSON: " + e.what());
   }
   Status error;
   RigDefinition rig;
@@ -348,11 +361,7 @@ Result<RigDefinition> ParseRigDefinition(std::string_view json_text, std::string
   rig.skin_parts = top.Strings("skin_parts");
   {
     FieldReader smoothing = top.Child("skin_smoothing");
-    const float passes = smoothing.Number("passes");
-    if (passes < 0.0f || passes > 50.0f || passes != float(int(passes))) {
-      smoothing.Fail("passes", "must be a whole number from 0 to 50");
-    }
-    rig.smoothing_passes = int(passes);
+    rig.smoothing_passes = smoothing.WholeNumber("passes", 0, 200);
     rig.smoothing_strength = smoothing.Number("strength");
     if (!(rig.smoothing_strength >= 0.0f && rig.smoothing_strength <= 1.0f)) {
       smoothing.Fail("strength", "must be within [0, 1]");
@@ -386,7 +395,7 @@ Result<RigDefinition> ParseRigDefinition(std::string_view json_text, std::string
         rig.jaw.rigid_vertex_ranges.push_back({range[0].get<uint32_t>(), range[1].get<uint32_t>()});
       }
     }
-    rig.jaw.blend_rings = int(rigid.Number("blend_rings", 0.0f));
+    rig.jaw.blend_rings = rigid.WholeNumber("blend_rings", 0, 20, 0.0f);
   }
 
   {
@@ -416,8 +425,7 @@ Result<RigDefinition> ParseRigDefinition(std::string_view json_text, std::string
 
   {
     FieldReader e = top.Child("eyes");
-    const float sclera = e.Positive("sclera_vertices");
-    rig.eyes.sclera_vertices = uint32_t(sclera);
+    rig.eyes.shell_vertices = uint32_t(e.WholeNumber("shell_vertices", 1, kMaxVertexIndex));
     rig.eyes.eyeball_part = e.String("eyeball_part");
     rig.eyes.lid_parts = e.Strings("lid_parts");
     rig.eyes.lid_reach_mm = e.Positive("lid_reach_mm");
@@ -428,7 +436,7 @@ Result<RigDefinition> ParseRigDefinition(std::string_view json_text, std::string
   {
     FieldReader t = top.Child("tongue");
     rig.tongue.part = t.String("part");
-    rig.tongue.seed_vertex = uint32_t(t.Number("seed_vertex"));
+    rig.tongue.seed_vertex = uint32_t(t.WholeNumber("seed_vertex", 0, kMaxVertexIndex));
     rig.tongue.root_mm = t.Vector("root_mm");
     rig.tongue.tip_mm = t.Vector("tip_mm");
     rig.tongue.max_speed_mm_s = t.Positive("max_speed_mm_s");

@@ -2,13 +2,17 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "mimic/capture/c3d_reader.h"
+#include "mimic/viewer/image.h"
 #include "support/temp_dir.h"
 #include "support/test_data.h"
 
@@ -42,6 +46,14 @@ CliRun Mimic(const std::vector<std::string>& args) {
 
 std::string Sample(const std::string& name) {
   return (mimic::testing::TestDataDir() / "c3d" / (name + ".c3d")).string();
+}
+
+std::string Asset(const std::string& relative) {
+  return (std::filesystem::path(MIMIC_ASSET_DIR) / relative).string();
+}
+
+bool OnPath(const std::string& program) {
+  return std::system(("command -v " + Quote(program) + " >/dev/null 2>&1").c_str()) == 0;
 }
 
 TEST(MimicCli, InfoJsonSummarisesTheTake) {
@@ -118,6 +130,171 @@ TEST(MimicCli, HelpListsTheCommands) {
   EXPECT_EQ(run.exit_code, 0);
   for (const char* cmd : {"info", "convert", "demo"}) EXPECT_NE(run.output.find(cmd), std::string::npos);
   EXPECT_NE(Mimic({"no-such-command"}).exit_code, 0);
+}
+
+// The face commands render offscreen through EGL. Without it they skip, unless MIMIC_REQUIRE_GL
+// says the machine has Mesa (CI), where that is a failure. Not in the MimicCli suite, which CI also
+// runs under TSan for the demo's threads: these are single-threaded and slow there.
+class MimicFaceCli : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    mimic::testing::TempDir dir;
+    const CliRun probe = Mimic({"pose", "--size", "16x16", "--out", (dir / "probe.png").string()});
+    if (probe.exit_code != 0) gl_error_ = probe.output;
+  }
+  void SetUp() override {
+    if (!gl_error_) return;
+    if (std::getenv("MIMIC_REQUIRE_GL") != nullptr) FAIL() << *gl_error_;
+    GTEST_SKIP() << *gl_error_;
+  }
+  static inline std::optional<std::string> gl_error_;
+};
+
+TEST_F(MimicFaceCli, PoseWritesAPngOfTheRequestedSize) {
+  mimic::testing::TempDir dir;
+  const auto out = dir / "pose.png";
+  const CliRun run = Mimic({"pose",
+                            "--set",
+                            "zygomatic_major=1,jaw=0.3",
+                            "--muscles",
+                            "--size",
+                            "160x120",
+                            "--out",
+                            out.string()});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto image = mimic::viewer::ReadPng(out);
+  ASSERT_TRUE(image.ok()) << image.status().ToString();
+  EXPECT_EQ(image->width, 160);
+  EXPECT_EQ(image->height, 120);
+  // The face fills the middle; the corner is background.
+  EXPECT_NE(std::vector<uint8_t>(image->Pixel(80, 60), image->Pixel(80, 60) + 3),
+            std::vector<uint8_t>(image->Pixel(0, 0), image->Pixel(0, 0) + 3));
+}
+
+// These fail before anything is rendered, so they need no GL.
+TEST(MimicCli, PoseNamesAnUnknownMuscleAndListsTheRig) {
+  mimic::testing::TempDir dir;
+  const CliRun run = Mimic({"pose", "--set", "buccinator=1", "--out", (dir / "x.png").string()});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("'buccinator'"), std::string::npos) << run.output;
+  for (const char* muscle : {"jaw", "zygomatic_major_l", "zygomatic_major_r", "orbicularis_oris_inner"}) {
+    EXPECT_NE(run.output.find(muscle), std::string::npos) << muscle << ": " << run.output;
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "x.png"));
+}
+
+TEST(MimicCli, PoseNamesAValueOutOfRange) {
+  mimic::testing::TempDir dir;
+  const CliRun run = Mimic({"pose", "--set", "jaw=2", "--out", (dir / "x.png").string()});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("'jaw=2'"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("[0, 1]"), std::string::npos) << run.output;
+}
+
+TEST(MimicCli, PoseListsTheViews) {
+  mimic::testing::TempDir dir;
+  const CliRun run = Mimic({"pose", "--view", "top", "--out", (dir / "x.png").string()});
+  EXPECT_EQ(run.exit_code, 1);
+  for (const char* view : {"top", "front", "side", "three-quarter"}) {
+    EXPECT_NE(run.output.find(view), std::string::npos) << view << ": " << run.output;
+  }
+}
+
+TEST_F(MimicFaceCli, GalleryWritesEveryMuscleAndAContactSheet) {
+  // The images the rig asks for: neutral, the jaw, then each muscle, a paired one as one image.
+  std::ifstream rig_file(Asset("face/ict/rig.json"));
+  const auto rig = nlohmann::json::parse(rig_file);
+  std::vector<std::string> names{"neutral", "jaw"};
+  for (const auto& m : rig["muscles"]) names.push_back(m["name"].get<std::string>());
+  ASSERT_GE(names.size(), 14u);
+
+  mimic::testing::TempDir dir;
+  const CliRun run = Mimic({"gallery", "--out", dir.path().string(), "--size", "96x96"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  for (const auto& name : names) {
+    const auto image = mimic::viewer::ReadPng(dir / (name + ".png"));
+    ASSERT_TRUE(image.ok()) << image.status().ToString();
+    EXPECT_EQ(image->width, 96) << name;
+    EXPECT_EQ(image->height, 96) << name;
+  }
+  size_t pngs = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path()))
+    pngs += entry.path().extension() == ".png";
+  EXPECT_EQ(pngs, names.size() + 1);
+
+  // The sheet's default layout: 5 columns and a 4-pixel gap around every tile.
+  const int columns = 5, gap = 4, tiles = int(names.size());
+  const int rows = (tiles + columns - 1) / columns;
+  const auto sheet = mimic::viewer::ReadPng(dir / "contact_sheet.png");
+  ASSERT_TRUE(sheet.ok()) << sheet.status().ToString();
+  EXPECT_EQ(sheet->width, columns * 96 + (columns + 1) * gap);
+  EXPECT_EQ(sheet->height, rows * 96 + (rows + 1) * gap);
+}
+
+TEST_F(MimicFaceCli, AnimateWritesAFrameForEveryStep) {
+  mimic::testing::TempDir dir;
+  const auto frames = dir / "frames";
+  const CliRun run = Mimic({"animate",
+                            "--keys",
+                            Asset("keys/smile-and-speak.json"),
+                            "--out",
+                            frames.string(),
+                            "--fps",
+                            "10",
+                            "--size",
+                            "64x48"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  // duration_s 4 at 10 fps: frames at 0, 0.1, ..., 4.0.
+  const int expected = int(std::ceil(4.0 * 10)) + 1;
+  int count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(frames))
+    count += entry.path().extension() == ".png";
+  EXPECT_EQ(count, expected);
+  const auto last = mimic::viewer::ReadPng(frames / "frame_00040.png");
+  ASSERT_TRUE(last.ok()) << last.status().ToString();
+  EXPECT_EQ(last->width, 64);
+  EXPECT_EQ(last->height, 48);
+  EXPECT_FALSE(std::filesystem::exists(frames / "frame_00041.png"));
+}
+
+TEST(MimicCli, AnimateNamesTheKeysFileAndTheBadEntry) {
+  mimic::testing::TempDir dir;
+  const auto keys = dir / "bad-keys.json";
+  std::ofstream(keys) << R"({"format": "mimic-keys", "muscles": {"buccinator_l": [[0, 0], [1, 1]]}})";
+  const CliRun run = Mimic({"animate", "--keys", keys.string(), "--out", (dir / "frames").string()});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("bad-keys.json.muscles.buccinator_l"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("no muscle 'buccinator_l'"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "frames"));
+}
+
+TEST_F(MimicFaceCli, AnimateEncodesAnMp4WithFfmpeg) {
+  if (!OnPath("ffmpeg")) GTEST_SKIP() << "ffmpeg is not on PATH";
+  mimic::testing::TempDir dir;
+  const auto out = dir / "take.mp4";
+  const CliRun run = Mimic({"animate",
+                            "--keys",
+                            Asset("keys/smile-and-speak.json"),
+                            "--out",
+                            out.string(),
+                            "--fps",
+                            "10",
+                            "--size",
+                            "64x48"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  ASSERT_TRUE(std::filesystem::exists(out));
+  EXPECT_GT(std::filesystem::file_size(out), 0u);
+  if (!OnPath("ffprobe")) return;
+  std::FILE* pipe = ::popen(("ffprobe -v error -count_frames -select_streams v:0 -show_entries "
+                             "stream=nb_read_frames -of csv=p=0 " +
+                             Quote(out.string()))
+                                .c_str(),
+                            "r");
+  ASSERT_NE(pipe, nullptr);
+  char buf[64] = {};
+  const size_t n = std::fread(buf, 1, sizeof buf - 1, pipe);
+  ::pclose(pipe);
+  EXPECT_EQ(std::string(buf, n), "41\n");
 }
 
 }  // namespace

@@ -2,13 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "support/ict_head.h"
 
 namespace mimic::face {
 namespace {
 
-// ICT eyeballs: 770 sclera vertices, then 800 iris vertices.
-constexpr uint32_t kIctSclera = 770;
+// ICT eyeballs: 770 vertices of the clear shell, then 800 of the eyeball with its iris.
+constexpr uint32_t kIctShell = 770;
 
 class EyesTest : public ::testing::Test {
  protected:
@@ -16,8 +18,8 @@ class EyesTest : public ::testing::Test {
 };
 
 TEST_F(EyesTest, FitsTheIctEyeballs) {
-  auto left = FitEyeball(*mesh_, *mesh_->FindPart("eyeball_l"), kIctSclera);
-  auto right = FitEyeball(*mesh_, *mesh_->FindPart("eyeball_r"), kIctSclera);
+  auto left = FitEyeball(*mesh_, *mesh_->FindPart("eyeball_l"), kIctShell);
+  auto right = FitEyeball(*mesh_, *mesh_->FindPart("eyeball_r"), kIctShell);
   ASSERT_TRUE(left.ok()) << left.status().ToString();
   ASSERT_TRUE(right.ok());
   // Measured on the files: centres (+-31.16, 36.02, 79.82) mm, radius about 15.8 mm.
@@ -26,11 +28,17 @@ TEST_F(EyesTest, FitsTheIctEyeballs) {
   EXPECT_NEAR(left->centre_mm.y(), 36.02f, 0.5f);
   EXPECT_NEAR(left->centre_mm.z(), 79.82f, 0.5f);
   EXPECT_NEAR(left->radius_mm, 15.8f, 0.5f);
-  EXPECT_GT(left->rest_gaze.z(), 0.95f) << "the eyes look forward at rest";
+  // At rest the corneas face ahead and about 8 degrees outward (the model's eyes diverge, as the
+  // optical axes of real eyes do), level, mirror images of each other.
+  const float outward_deg = std::atan2(left->rest_gaze.x(), left->rest_gaze.z()) * 180.0f / 3.14159265f;
+  EXPECT_GT(outward_deg, 5.0f);
+  EXPECT_LT(outward_deg, 11.0f);
+  EXPECT_LT(std::abs(left->rest_gaze.y()), 0.02f);
+  EXPECT_NEAR(left->rest_gaze.x(), -right->rest_gaze.x(), 1e-3f);
 }
 
 TEST_F(EyesTest, TurnsTowardsATargetAboutTheCentre) {
-  auto eye = FitEyeball(*mesh_, *mesh_->FindPart("eyeball_l"), kIctSclera);
+  auto eye = FitEyeball(*mesh_, *mesh_->FindPart("eyeball_l"), kIctShell);
   ASSERT_TRUE(eye.ok());
   const Eigen::Vector3f target =
       eye->centre_mm + Eigen::Vector3f(300.0f, 0.0f, 500.0f);  // to the subject's left
@@ -45,7 +53,7 @@ TEST_F(EyesTest, TurnsTowardsATargetAboutTheCentre) {
     worst_radius_change = std::max(
         worst_radius_change,
         std::abs((posed[v] - eye->centre_mm).norm() - (mesh_->rest_positions_mm[v] - eye->centre_mm).norm()));
-    if (v >= first + kIctSclera) {
+    if (v >= first + kIctShell) {
       iris_rest += mesh_->rest_positions_mm[v];
       iris_posed += posed[v];
     }

@@ -1,5 +1,5 @@
 // libFuzzer entry for the C3D reader. Any bytes must give a consistent take or an error naming the
-// source; anything else aborts so the fuzzer keeps the input. scripts/fuzz-c3d seeds it with the
+// source; anything else aborts so the fuzzer keeps the input. scripts/fuzz seeds it with the
 // real sample files.
 #include <algorithm>
 #include <cstddef>

@@ -72,7 +72,7 @@ struct RigState {
   std::vector<Eigen::Vector3f> positions_mm;                  // the whole head, FaceMesh order
   std::vector<std::vector<Eigen::Vector3f>> muscle_delta_mm;  // per muscle, per vertex
   std::vector<std::vector<Eigen::Vector3f>> muscle_positions_mm;
-  std::vector<Eigen::Vector3f> skin_delta_mm, smoothed_mm;  // per smoothed skin vertex
+  std::vector<Eigen::Vector3f> all_muscle_delta_mm;  // every muscle's deltas, end to end
   std::vector<uint8_t> moved;
   std::vector<uint32_t> order;  // muscles in the order they moved
 };
@@ -121,9 +121,17 @@ class FaceRig {
   std::array<Eyeball, 2> eyes_;
   std::array<std::vector<LidVertex>, 2> lids_;
   std::vector<std::array<uint32_t, 2>> lip_contacts_;
-  // The skin whose displacement is smoothed, and its neighbours (CSR, indices into the same list).
-  std::vector<uint32_t> smooth_vertices_;
-  std::vector<uint32_t> smooth_offsets_, smooth_neighbours_;
+  // The skin's displacement as a sparse linear map of the muscles' vertex deltas: the attachments
+  // with the seam smoothing folded in, so a frame costs one pass however much smoothing the rig
+  // asks for. Row i (skin_vertices_[i]) spans skin_row_offsets_[i] .. [i + 1] of the weights.
+  struct SkinWeight {
+    uint32_t muscle_vertex;  // index into all muscles' vertices, end to end (muscle_first_)
+    float weight;
+  };
+  std::vector<uint32_t> muscle_first_;
+  std::vector<uint32_t> skin_vertices_;
+  std::vector<uint32_t> skin_row_offsets_;
+  std::vector<SkinWeight> skin_weights_;
   std::vector<uint32_t> tongue_vertices_;
   std::vector<TongueWeights> tongue_weights_;
   Eigen::Vector3f tongue_forward_ = Eigen::Vector3f::UnitZ();

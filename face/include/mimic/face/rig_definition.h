@@ -88,7 +88,7 @@ struct EyelidDefinition {
 
 struct EyesDefinition {
   std::string eyeball_part;            // "{side}" is replaced by l or r
-  uint32_t sclera_vertices = 0;        // the first vertices of each eyeball part
+  uint32_t shell_vertices = 0;         // the first vertices of each eyeball part: its clear shell
   std::vector<std::string> lid_parts;  // "{side}" is replaced by l or r
   float lid_reach_mm = 0.0f;           // lid vertices lie within this distance of the centre
   EyelidDefinition upper;

@@ -36,7 +36,7 @@ struct FaceFrame {
 // it allocates nothing while the sizes stay the same. Not thread-safe.
 //
 // Parts are shaded by name (IctFaceParts()): skin, inner mouth, gums and tongue, teeth, sclera
-// and iris (an eyeball's first 770 vertices are its sclera), eyelashes. Render helpers
+// and iris (an eyeball's first 770 vertices are its clear shell), eyelashes. Render helpers
 // (lacrimal_fluid_*, eye_blend_*, eye_occlusion_*) are not drawn; any other name is drawn as skin.
 class FaceRenderer {
  public:
