@@ -27,7 +27,11 @@ Result<const MeshPart*> RequirePart(const FaceMesh& mesh, const std::string& nam
   return part;
 }
 
-float Falloff(float distance_mm, float radius_mm) { return std::max(0.0f, 1.0f - distance_mm / radius_mm); }
+// Full strength out to `full_mm`, then linear down to zero at `radius_mm`.
+float Falloff(float distance_mm, float full_mm, float radius_mm) {
+  if (distance_mm <= full_mm) return 1.0f;
+  return std::max(0.0f, (radius_mm - distance_mm) / (radius_mm - full_mm));
+}
 
 bool Compatible(LipSide a, LipSide b) { return a == LipSide::kNone || b == LipSide::kNone || a == b; }
 
@@ -82,6 +86,7 @@ Result<Muscle> BuildMuscle(const MuscleDefinition& def, const SkinSurface& skin,
   m.side = def.side;
   m.driving = def.driving;
   m.influence_mm = def.influence_mm;
+  m.full_influence_mm = def.full_influence_mm;
   m.offset_mm = def.offset_mm;
   const int scale = 1 << def.subdivisions;
   const int rows0 = int(def.skin_points_mm.size());
@@ -227,7 +232,10 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
       for (uint32_t v = 0; v < pulled.rest_mm.size(); ++v) {
         const SurfacePoint sp = ClosestOnMuscle(puller, pulled.rest_mm[v], pulled.lip_side[v]);
         if (!sp.found()) continue;
-        anchors[v] = {sp.triangle, sp.barycentric, sp.distance, Falloff(sp.distance, puller.influence_mm)};
+        anchors[v] = {sp.triangle,
+                      sp.barycentric,
+                      sp.distance,
+                      Falloff(sp.distance, puller.full_influence_mm, puller.influence_mm)};
       }
     }
   }
@@ -305,7 +313,8 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
           if (LineTriangle(
                   p, towards_axis, m.rest_mm[tri[0]], m.rest_mm[tri[1]], m.rest_mm[tri[2]], &bc, &s) &&
               std::abs(s) < best_hit_s) {
-            const float w = Falloff(std::max(0.0f, std::abs(s) - m.offset_mm), m.influence_mm);
+            const float w =
+                Falloff(std::max(0.0f, std::abs(s) - m.offset_mm), m.full_influence_mm, m.influence_mm);
             if (w > 0.0f) {
               best_hit_s = std::abs(s);
               best_hit = {v, mi, {t, bc, std::abs(s), w}, true};
@@ -314,7 +323,8 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
         }
         const SurfacePoint sp = ClosestOnMuscle(m, p, side);
         if (sp.found() && sp.distance < best_closest_d) {
-          const float w = Falloff(std::max(0.0f, sp.distance - m.offset_mm), m.influence_mm);
+          const float w =
+              Falloff(std::max(0.0f, sp.distance - m.offset_mm), m.full_influence_mm, m.influence_mm);
           if (w > 0.0f) {
             best_closest_d = sp.distance;
             best_closest = {v, mi, {sp.triangle, sp.barycentric, sp.distance, w}, false};

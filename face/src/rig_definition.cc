@@ -171,6 +171,10 @@ void ReadMuscleBody(FieldReader& r, MuscleDefinition* m, bool with_contraction) 
   if (m->offset_mm < 0.0f) r.Fail("offset_mm", "must not be negative");
   m->subdivisions = r.WholeNumber("subdivisions", 0, 3, 0.0f);
   m->influence_mm = r.Positive("influence_mm");
+  m->full_influence_mm = r.Number("full_influence_mm", 0.0f);
+  if (!(m->full_influence_mm >= 0.0f && m->full_influence_mm < m->influence_mm)) {
+    r.Fail("full_influence_mm", "must be at least 0 and less than influence_mm");
+  }
   m->bulge_mm = r.Number("bulge_mm", 0.0f);
   m->connections = r.Strings("connections");
 

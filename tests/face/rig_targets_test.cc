@@ -85,9 +85,7 @@ class RigTargets : public ::testing::Test {
 
 TEST_F(RigTargets, JawExplainsJawOpen) {
   const Fit fit = FitTarget("jawOpen", {"jaw"});
-  // The goal is 0.15; the rig reaches 0.153 (the lower lip and chin lag the artist's by 20-35 %),
-  // so this guards what it reaches until the jaw's pull on the lower face is reworked.
-  EXPECT_LE(fit.residual, 0.16);
+  EXPECT_LE(fit.residual, 0.15);
   // At the opening fitted on the teeth, the rig's lower teeth sit on the artist's.
   const FaceRig& rig = mimic::testing::ShippedIctRig();
   auto target = LoadFaceMesh(shared_ / "ict-facekit" / "jawOpen.obj", IctFaceParts(), 10.0f);

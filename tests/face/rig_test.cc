@@ -377,6 +377,13 @@ TEST_F(BadRig, ZeroFalloffRadius) {
   EXPECT_EQ(Error(), "rig.json.muscles[9] (mentalis).influence_mm: must be greater than zero");
 }
 
+TEST_F(BadRig, FullStrengthBeyondTheFalloffRadius) {
+  MuscleEntry("mentalis")["full_influence_mm"] = 20.0;
+  EXPECT_EQ(
+      Error(),
+      "rig.json.muscles[9] (mentalis).full_influence_mm: must be at least 0 and less than influence_mm");
+}
+
 TEST_F(BadRig, MissingSkinPoints) {
   MuscleEntry("risorius").erase("skin_points");
   EXPECT_EQ(Error(), "rig.json.muscles[6] (risorius).skin_points: is missing");

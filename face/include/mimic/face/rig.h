@@ -48,6 +48,7 @@ struct Muscle {
   bool driving = true;
   bool rigid = false;  // the jaw: rotates, does not contract
   float influence_mm = 0.0f;
+  float full_influence_mm = 0.0f;
   float offset_mm = 0.0f;
   std::vector<Eigen::Vector3f> rest_mm;
   std::vector<std::array<uint32_t, 3>> triangles;

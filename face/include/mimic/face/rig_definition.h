@@ -1,5 +1,5 @@
 // The face rig as data: muscles, jaw, lip marks, eyelids and tongue, read from one JSON file a
-// technical artist edits (assets/face/ict/rig.json documents every field). Nothing here touches a
+// technical artist edits (docs/rig-format.md describes every field). Nothing here touches a
 // mesh; FaceRig (rig.h) builds the muscles on a FaceMesh from this definition.
 #pragma once
 
@@ -52,6 +52,7 @@ struct MuscleDefinition {
   Contraction contraction;
   float bulge_mm = 0.0f;                 // outward, along the skin normal, at full keyed bulge
   float influence_mm = 0.0f;             // linear falloff radius on connected muscles and on the skin
+  float full_influence_mm = 0.0f;        // full strength out to here, then the linear falloff
   std::vector<std::string> connections;  // muscles this one pulls (resolved names)
 };
 
