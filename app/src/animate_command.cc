@@ -108,25 +108,19 @@ void AddAnimateCommand(CLI::App& cli, int* exit_code) {
   cmd->add_option("--size", size, "Frame size WIDTHxHEIGHT (even numbers for MP4)");
   cmd->add_flag("--muscles", muscles, "Draw the muscles over the skin, the active ones in yellow");
   cmd->callback([exit_code] {
-    auto fail = [&](const Status& s) {
-      std::cerr << "mimic animate: " << s.ToString() << "\n";
-      *exit_code = 1;
-    };
-    auto view = viewer::ParseView(view_name);
-    if (!view.ok()) return fail(view.status());
-    auto dims = ParseImageSize(size);
-    if (!dims.ok()) return fail(dims.status());
-    if (std::filesystem::path(out).extension() == ".mp4" && (dims->first % 2 != 0 || dims->second % 2 != 0)) {
+    const auto fail = FailureReporter("mimic animate", exit_code);
+    auto inputs = PrepareFaceCommand(view_name, size);
+    if (!inputs.ok()) return fail(inputs.status());
+    if (std::filesystem::path(out).extension() == ".mp4" &&
+        (inputs->width % 2 != 0 || inputs->height % 2 != 0)) {
       return fail(InvalidArgument("size " + size + ": MP4 (H.264, 4:2:0) needs an even width and height"));
     }
-    auto shipped = LoadShippedFace();
-    if (!shipped.ok()) return fail(shipped.status());
-    const face::FaceRig& rig = *shipped->rig;
+    const face::FaceRig& rig = *inputs->face.rig;
     auto keys = face::ReadKeyedAnimation(keys_path, rig);
     if (!keys.ok()) return fail(keys.status());
-    auto renderer = FaceImageRenderer::Create(rig, view.value(), dims->first, dims->second);
+    auto renderer = FaceImageRenderer::Create(rig, inputs->view, inputs->width, inputs->height);
     if (!renderer.ok()) return fail(renderer.status());
-    auto sink = FrameSink::Open(out, dims->first, dims->second, fps);
+    auto sink = FrameSink::Open(out, inputs->width, inputs->height, fps);
     if (!sink.ok()) return fail(sink.status());
 
     face::EyeMotion eyes(keys->eye_seed);

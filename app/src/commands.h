@@ -3,6 +3,10 @@
 #pragma once
 
 #include <filesystem>
+#include <iostream>
+#include <string>
+
+#include "mimic/core/status.h"
 
 namespace CLI {
 class App;
@@ -16,6 +20,14 @@ void AddDemoCommand(CLI::App& cli, int* exit_code);
 void AddPoseCommand(CLI::App& cli, int* exit_code);
 void AddGalleryCommand(CLI::App& cli, int* exit_code);
 void AddAnimateCommand(CLI::App& cli, int* exit_code);
+
+// A command's failure: prints "<command>: <status>" to stderr and sets the exit code to 1.
+inline auto FailureReporter(std::string command, int* exit_code) {
+  return [command = std::move(command), exit_code](const Status& status) {
+    std::cerr << command << ": " << status.ToString() << "\n";
+    *exit_code = 1;
+  };
+}
 
 // The folder of shipped assets (face model, bundled takes): $MIMIC_ASSETS, else next to an
 // installed binary, else the source tree it was built from.

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <sstream>
+#include <tuple>
 
 #include "commands.h"
 
@@ -34,6 +35,20 @@ Result<std::pair<int, int>> ParseImageSize(const std::string& text) {
     }
   }
   return InvalidArgument("size '" + text + "': expected WIDTHxHEIGHT, each 16 to 8192, e.g. 1280x720");
+}
+
+Result<FaceCommandInputs> PrepareFaceCommand(const std::string& view_name, const std::string& size) {
+  FaceCommandInputs inputs;
+  auto view = viewer::ParseView(view_name);
+  if (!view.ok()) return view.status();
+  inputs.view = view.value();
+  auto dims = ParseImageSize(size);
+  if (!dims.ok()) return dims.status();
+  std::tie(inputs.width, inputs.height) = dims.value();
+  auto face = LoadShippedFace();
+  if (!face.ok()) return face.status();
+  inputs.face = std::move(face.value());
+  return inputs;
 }
 
 Status ApplyMuscleSettings(const std::string& settings,

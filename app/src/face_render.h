@@ -27,6 +27,14 @@ Result<ShippedFace> LoadShippedFace();
 // "1280x720" -> (1280, 720).
 Result<std::pair<int, int>> ParseImageSize(const std::string& text);
 
+// What every face command starts from: its view, its image size and the shipped rig.
+struct FaceCommandInputs {
+  viewer::View view = viewer::View::kFront;
+  int width = 0, height = 0;
+  ShippedFace face;
+};
+Result<FaceCommandInputs> PrepareFaceCommand(const std::string& view_name, const std::string& size);
+
 // Applies "zygomatic_major_l=1,jaw=0.4" to `pose` (contraction, or bulge when `bulge`). A name
 // without its side (zygomatic_major) sets both sides.
 Status ApplyMuscleSettings(const std::string& settings,

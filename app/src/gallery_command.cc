@@ -19,21 +19,14 @@ void AddGalleryCommand(CLI::App& cli, int* exit_code) {
   cmd->add_option("--size", size, "Size of each image, WIDTHxHEIGHT");
   cmd->add_option("--columns", columns, "Images per row of the contact sheet")->check(CLI::Range(1, 20));
   cmd->callback([exit_code] {
-    auto fail = [&](const Status& s) {
-      std::cerr << "mimic gallery: " << s.ToString() << "\n";
-      *exit_code = 1;
-    };
-    auto view = viewer::ParseView(view_name);
-    if (!view.ok()) return fail(view.status());
-    auto dims = ParseImageSize(size);
-    if (!dims.ok()) return fail(dims.status());
-    auto shipped = LoadShippedFace();
-    if (!shipped.ok()) return fail(shipped.status());
-    const face::FaceRig& rig = *shipped->rig;
+    const auto fail = FailureReporter("mimic gallery", exit_code);
+    auto inputs = PrepareFaceCommand(view_name, size);
+    if (!inputs.ok()) return fail(inputs.status());
+    const face::FaceRig& rig = *inputs->face.rig;
     std::error_code ec;
     std::filesystem::create_directories(out, ec);
     if (ec) return fail(IoError(out + ": cannot create the folder: " + ec.message()));
-    auto renderer = FaceImageRenderer::Create(rig, view.value(), dims->first, dims->second);
+    auto renderer = FaceImageRenderer::Create(rig, inputs->view, inputs->width, inputs->height);
     if (!renderer.ok()) return fail(renderer.status());
 
     // One entry per muscle, its two sides together: neutral, then the rig's order.

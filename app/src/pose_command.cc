@@ -37,17 +37,10 @@ void AddPoseCommand(CLI::App& cli, int* exit_code) {
   cmd->add_flag("--muscles", muscles, "Draw the muscles over the skin, the activated ones in yellow");
   cmd->add_option("--out", out, "PNG to write")->required();
   cmd->callback([exit_code] {
-    auto fail = [&](const Status& s) {
-      std::cerr << "mimic pose: " << s.ToString() << "\n";
-      *exit_code = 1;
-    };
-    auto view = viewer::ParseView(view_name);
-    if (!view.ok()) return fail(view.status());
-    auto dims = ParseImageSize(size);
-    if (!dims.ok()) return fail(dims.status());
-    auto shipped = LoadShippedFace();
-    if (!shipped.ok()) return fail(shipped.status());
-    const face::FaceRig& rig = *shipped->rig;
+    const auto fail = FailureReporter("mimic pose", exit_code);
+    auto inputs = PrepareFaceCommand(view_name, size);
+    if (!inputs.ok()) return fail(inputs.status());
+    const face::FaceRig& rig = *inputs->face.rig;
     face::RigPose pose = rig.NeutralPose();
     if (Status s = ApplyMuscleSettings(set, rig, false, &pose); !s.ok()) return fail(s);
     if (Status s = ApplyMuscleSettings(bulge, rig, true, &pose); !s.ok()) return fail(s);
@@ -67,7 +60,7 @@ void AddPoseCommand(CLI::App& cli, int* exit_code) {
     if (Status s = rig.Validate(pose); !s.ok()) return fail(s);
     face::RigState state;
     rig.Evaluate(pose, &state);
-    auto renderer = FaceImageRenderer::Create(rig, view.value(), dims->first, dims->second);
+    auto renderer = FaceImageRenderer::Create(rig, inputs->view, inputs->width, inputs->height);
     if (!renderer.ok()) return fail(renderer.status());
     std::vector<bool> highlighted;
     if (muscles) {
