@@ -35,16 +35,13 @@ float Falloff(float distance_mm, float full_mm, float radius_mm) {
 
 bool Compatible(LipSide a, LipSide b) { return a == LipSide::kNone || b == LipSide::kNone || a == b; }
 
-// A triangle carries the lip side of its corners; one that spans both lips belongs to neither.
-LipSide TriangleSide(const Muscle& m, const std::array<uint32_t, 3>& t) {
-  LipSide side = LipSide::kNone;
+// Whether a vertex on lip side `side` may hang on triangle `t` of `m`: none of its corners is on the
+// other lip.
+bool Reachable(const Muscle& m, const std::array<uint32_t, 3>& t, LipSide side) {
   for (uint32_t v : t) {
-    const LipSide s = m.lip_side[v];
-    if (s == LipSide::kNone) continue;
-    if (side != LipSide::kNone && side != s) return LipSide::kNone;
-    side = s;
+    if (!Compatible(side, m.lip_side[v])) return false;
   }
-  return side;
+  return true;
 }
 
 // The closest point on `m` that a vertex on lip side `side` may attach to.
@@ -52,10 +49,7 @@ SurfacePoint ClosestOnMuscle(const Muscle& m, const Eigen::Vector3f& p, LipSide 
   SurfacePoint best;
   for (uint32_t t = 0; t < m.triangles.size(); ++t) {
     const auto& tri = m.triangles[t];
-    if (!Compatible(side, TriangleSide(m, tri))) continue;
-    bool crosses = false;
-    for (uint32_t v : tri) crosses |= !Compatible(side, m.lip_side[v]);
-    if (crosses) continue;
+    if (!Reachable(m, tri, side)) continue;
     const Eigen::Vector3f bc =
         ClosestPointBarycentric(p, m.rest_mm[tri[0]], m.rest_mm[tri[1]], m.rest_mm[tri[2]]);
     const float d =
@@ -77,6 +71,9 @@ struct SkinSurface {
   const std::vector<std::array<uint32_t, 3>>& triangles;
   TriangleGrid grid;
 };
+
+// A skin point farther than this from the skin is a typo in the rig, not a point to project.
+constexpr float kMaxSkinPointOffSkinMm = 15.0f;
 
 // Builds one muscle sheet: the rows of skin points, refined `subdivisions` times, each point put on
 // the skin and sunk `offset_mm` along the skin normal.
@@ -119,7 +116,7 @@ Result<Muscle> BuildMuscle(const MuscleDefinition& def, const SkinSurface& skin,
     for (int c = 0; c < cols; ++c) {
       const Eigen::Vector3f wanted = grid_point(r, c);
       const SurfacePoint on_skin = skin.grid.Closest(wanted);
-      if (!on_skin.found() || on_skin.distance > 15.0f) {
+      if (!on_skin.found() || on_skin.distance > kMaxSkinPointOffSkinMm) {
         return InvalidArgument("rig muscle '" + def.name + "': skin point row " + std::to_string(r / scale) +
                                " is " + (on_skin.found() ? std::to_string(on_skin.distance) : "infinitely") +
                                " mm from the skin; skin points must lie on the face");
@@ -136,10 +133,11 @@ Result<Muscle> BuildMuscle(const MuscleDefinition& def, const SkinSurface& skin,
       const float belly = k.kind == ContractionKind::kLinear
                               ? std::sin(std::numbers::pi_v<float> * float(r) / float(rows - 1))
                               : std::abs(w);
+      const bool rotates = def.name == kJawName;  // the jaw turns on its hinge instead of pulling
       Eigen::Vector3f pull = Eigen::Vector3f::Zero();
-      if (def.name != kJawName && k.kind == ContractionKind::kLinear) {
+      if (!rotates && k.kind == ContractionKind::kLinear) {
         pull = w * k.pull_mm * (k.origin_mm - p).normalized();
-      } else if (def.name != kJawName) {
+      } else if (!rotates) {
         pull = w * (k.squeeze.cwiseProduct(k.centre_mm - p) + k.protrude_mm * Eigen::Vector3f::UnitZ());
       }
       m.pull_mm.push_back(pull + k.bulge_mm * belly * normal);
@@ -305,9 +303,7 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
         if (boxes[mi].exteriorDistance(p) > reach) continue;
         for (uint32_t t = 0; t < m.triangles.size(); ++t) {
           const auto& tri = m.triangles[t];
-          bool crosses = false;
-          for (uint32_t mv : tri) crosses |= !Compatible(side, m.lip_side[mv]);
-          if (crosses) continue;
+          if (!Reachable(m, tri, side)) continue;
           Eigen::Vector3f bc;
           float s;
           if (LineTriangle(
