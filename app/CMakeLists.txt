@@ -11,7 +11,8 @@ add_executable(mimic
   src/face_render.cc
   src/pose_command.cc
   src/gallery_command.cc
-  src/animate_command.cc)
+  src/animate_command.cc
+  src/rig_command.cc)
 target_compile_options(mimic PRIVATE ${MIMIC_WARNING_FLAGS})
 target_compile_definitions(mimic PRIVATE MIMIC_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 target_link_libraries(mimic PRIVATE mimic::capture mimic::face mimic::viewer CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   mimic::app::AddPoseCommand(cli, &exit_code);
   mimic::app::AddGalleryCommand(cli, &exit_code);
   mimic::app::AddAnimateCommand(cli, &exit_code);
+  mimic::app::AddRigCommand(cli, &exit_code);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

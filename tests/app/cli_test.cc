@@ -257,6 +257,21 @@ TEST_F(MimicFaceCli, AnimateWritesAFrameForEveryStep) {
   EXPECT_FALSE(std::filesystem::exists(frames / "frame_00041.png"));
 }
 
+TEST(MimicCli, RigFitNeverOverwritesItsInput) {
+  const CliRun run = Mimic({"rig", "fit", "--targets", "/nonexistent", "--out", Asset("face/ict/rig.json")});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("is the input rig file"), std::string::npos) << run.output;
+}
+
+TEST(MimicCli, RigFitNamesAMissingTarget) {
+  mimic::testing::TempDir dir;
+  const CliRun run =
+      Mimic({"rig", "fit", "--targets", dir.path().string(), "--out", (dir / "tuned.json").string()});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("jawOpen.obj"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "tuned.json"));
+}
+
 TEST(MimicCli, AnimateNamesTheKeysFileAndTheBadEntry) {
   mimic::testing::TempDir dir;
   const auto keys = dir / "bad-keys.json";

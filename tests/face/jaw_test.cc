@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "mimic/face/rig_fit.h"
 #include "support/ict_head.h"
 #include "support/test_data.h"
 
@@ -48,18 +49,8 @@ TEST(RotateWithJaw, LowerTeethFollowTheIctJawOpenTarget) {
     }
     return sum;
   };
-  // Golden-section search for the angle: the error is unimodal in it.
-  float a = 0.0f, b = 45.0f;
-  const float g = 0.618034f;
-  for (int i = 0; i < 60; ++i) {
-    const float c = b - g * (b - a), d = a + g * (b - a);
-    if (squared_error(c) < squared_error(d)) {
-      b = d;
-    } else {
-      a = c;
-    }
-  }
-  const float angle = 0.5f * (a + b);
+  // The error is unimodal in the angle.
+  const float angle = GoldenSectionMinimum(squared_error, 0.0f, 45.0f, 60);
   EXPECT_NEAR(angle, 25.3f, 0.5f);
   RotateWithJaw(hinge, angle, lower, neutral->rest_positions_mm, posed);
   float worst = 0.0f;

@@ -4,54 +4,17 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <functional>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "mimic/face/rig.h"
+#include "mimic/face/rig_fit.h"
 #include "support/ict_rig.h"
 #include "support/test_data.h"
 
 namespace mimic::face {
 namespace {
-
-struct Fit {
-  float activation = 0.0f;
-  double residual = 0.0;
-};
-
-// `pose_at(a)` poses the rig at activation a; the residual is unimodal enough in a for a coarse
-// scan followed by golden-section refinement.
-Fit BestFit(const FaceRig& rig, const FaceMesh& target, const std::function<RigPose(float)>& pose_at) {
-  const auto& rest = rig.mesh().rest_positions_mm;
-  double target_norm = 0.0;
-  for (size_t v = 0; v < rest.size(); ++v)
-    target_norm += (target.rest_positions_mm[v] - rest[v]).squaredNorm();
-  RigState state;
-  auto residual = [&](float a) {
-    rig.Evaluate(pose_at(a), &state);
-    double sum = 0.0;
-    for (size_t v = 0; v < rest.size(); ++v) {
-      sum += (state.positions_mm[v] - target.rest_positions_mm[v]).squaredNorm();
-    }
-    return std::sqrt(sum / target_norm);
-  };
-  Fit best{0.0f, residual(0.0f)};
-  for (int i = 1; i <= 20; ++i) {
-    const double r = residual(float(i) / 20.0f);
-    if (r < best.residual) best = {float(i) / 20.0f, r};
-  }
-  float lo = std::max(0.0f, best.activation - 0.05f), hi = std::min(1.0f, best.activation + 0.05f);
-  for (int i = 0; i < 30; ++i) {
-    const float c = hi - 0.618034f * (hi - lo), d = lo + 0.618034f * (hi - lo);
-    if (residual(c) < residual(d)) {
-      hi = d;
-    } else {
-      lo = c;
-    }
-  }
-  const float a = 0.5f * (lo + hi);
-  const double r = residual(a);
-  return r < best.residual ? Fit{a, r} : best;
-}
 
 class RigTargets : public ::testing::Test {
  protected:
@@ -61,30 +24,28 @@ class RigTargets : public ::testing::Test {
       GTEST_SKIP() << "the ICT targets are kept outside the repository; set MIMIC_SHARED_FACE_DIR";
   }
 
-  Fit FitTarget(const std::string& target_name, const std::vector<std::string>& muscles, bool blink = false) {
+  TargetFit FitTarget(const std::string& target_name,
+                      const std::vector<std::string>& muscles,
+                      bool blink = false) {
     const FaceRig& rig = mimic::testing::ShippedIctRig();
-    auto target = LoadFaceMesh(shared_ / "ict-facekit" / (target_name + ".obj"), IctFaceParts(), 10.0f);
-    EXPECT_TRUE(target.ok()) << target.status().ToString();
-    if (!target.ok()) return {};
-    std::vector<uint32_t> indices;
-    for (const auto& m : muscles) indices.push_back(rig.FindMuscle(m).value());
-    const Fit fit = BestFit(rig, target.value(), [&](float a) {
-      RigPose pose = rig.NeutralPose();
-      for (uint32_t i : indices) pose.muscles[i].contraction = a;
-      if (blink) pose.blink_l = a;
-      return pose;
-    });
-    std::cout << target_name << ": normalised residual " << fit.residual << " at activation "
-              << fit.activation << "\n";
-    RecordProperty(target_name + "_residual", std::to_string(fit.residual));
-    return fit;
+    auto mesh = LoadFaceMesh(shared_ / "ict-facekit" / (target_name + ".obj"), IctFaceParts(), 10.0f);
+    EXPECT_TRUE(mesh.ok()) << mesh.status().ToString();
+    if (!mesh.ok()) return {};
+    TargetShape target{target_name, muscles, blink, 0.5, std::move(mesh.value())};
+    auto fit = FitTargetShape(rig, target);
+    EXPECT_TRUE(fit.ok()) << fit.status().ToString();
+    if (!fit.ok()) return {};
+    std::cout << target_name << ": normalised residual " << fit->residual << " at activation "
+              << fit->activation << "\n";
+    RecordProperty(target_name + "_residual", std::to_string(fit->residual));
+    return fit.value();
   }
 
   std::filesystem::path shared_;
 };
 
 TEST_F(RigTargets, JawExplainsJawOpen) {
-  const Fit fit = FitTarget("jawOpen", {"jaw"});
+  const TargetFit fit = FitTarget("jawOpen", {"jaw"});
   EXPECT_LE(fit.residual, 0.15);
   // At the opening fitted on the teeth, the rig's lower teeth sit on the artist's.
   const FaceRig& rig = mimic::testing::ShippedIctRig();
@@ -102,18 +63,10 @@ TEST_F(RigTargets, JawExplainsJawOpen) {
     }
     return worst;
   };
-  float lo = 0.0f, hi = 1.0f;
-  for (int i = 0; i < 40; ++i) {
-    const float c = hi - 0.618034f * (hi - lo), d = lo + 0.618034f * (hi - lo);
-    if (worst_at(c) < worst_at(d)) {
-      hi = d;
-    } else {
-      lo = c;
-    }
-  }
-  const float worst = worst_at(0.5f * (lo + hi));
+  const float opening = GoldenSectionMinimum(worst_at, 0.0f, 1.0f, 40);
+  const float worst = worst_at(opening);
   std::cout << "jawOpen: lower teeth within " << worst << " mm at "
-            << 0.5f * (lo + hi) * rig.definition().jaw.max_opening_deg << " degrees\n";
+            << opening * rig.definition().jaw.max_opening_deg << " degrees\n";
   EXPECT_LT(worst, 0.5f);
 }
 
@@ -131,6 +84,61 @@ TEST_F(RigTargets, InnerFrontalisExplainsBrowInnerUp) {
 
 TEST_F(RigTargets, OrbicularisOculiAndLidExplainEyeBlink) {
   EXPECT_LE(FitTarget("eyeBlink_L", {"orbicularis_oculi_l"}, /*blink=*/true).residual, 0.5);
+}
+
+// The tuner finds its way back: with the smile muscle's pull cut, tuning that one number on the
+// smile target raises it again and lowers the residual.
+TEST_F(RigTargets, TuningRestoresADetunedPull) {
+  std::ifstream in(mimic::testing::ShippedIctRigPath());
+  std::stringstream text;
+  text << in.rdbuf();
+  auto doc = nlohmann::ordered_json::parse(text.str());
+  size_t zygomatic = 0;
+  while (doc["muscles"][zygomatic]["name"] != "zygomatic_major") ++zygomatic;
+  const std::string pointer = "/muscles/" + std::to_string(zygomatic) + "/contraction/pull_mm";
+  const double shipped = doc[nlohmann::ordered_json::json_pointer(pointer)].get<double>();
+  doc[nlohmann::ordered_json::json_pointer(pointer)] = shipped - 6.0;
+
+  const FaceMesh& neutral = mimic::testing::ShippedIctHead();
+  auto targets = ReadFitTargets(doc.dump(), "rig.json", shared_ / "ict-facekit", neutral, 10.0f);
+  ASSERT_TRUE(targets.ok()) << targets.status().ToString();
+  ASSERT_EQ(targets->size(), 5u);
+  std::vector<TargetShape> smile;
+  for (auto& t : targets.value()) {
+    if (t.name == "mouthSmile_L") smile.push_back(std::move(t));
+  }
+  ASSERT_EQ(smile.size(), 1u);
+  auto detuned = ParseRigDefinition(doc.dump(), "rig.json");
+  ASSERT_TRUE(detuned.ok());
+  auto detuned_rig = FaceRig::Build(neutral, detuned.value());
+  ASSERT_TRUE(detuned_rig.ok());
+  const double before = FitTargetShape(detuned_rig.value(), smile[0]).value().residual;
+
+  TuningOptions options;
+  options.rounds = 1;
+  options.only = {pointer};
+  auto tuned = TuneRig(doc.dump(), "rig.json", neutral, smile, options);
+  ASSERT_TRUE(tuned.ok()) << tuned.status().ToString();
+  const auto result = nlohmann::json::parse(tuned->rig_json);
+  EXPECT_GT(result[nlohmann::json::json_pointer(pointer)].get<double>(), shipped - 6.0);
+  EXPECT_LT(tuned->fits[0].residual, before);
+  // The tuned file is a rig file again, in its author's order, with points on one line.
+  EXPECT_TRUE(ParseRigDefinition(tuned->rig_json, "tuned.json").ok());
+  EXPECT_EQ(tuned->rig_json.rfind("{\n  \"format\": \"mimic-rig\"", 0), 0u) << tuned->rig_json.substr(0, 80);
+  EXPECT_NE(tuned->rig_json.find("\"pivot_mm\": [0"), std::string::npos);
+}
+
+TEST(RigFit, TargetsMustMatchTheRigMesh) {
+  const FaceRig& rig = mimic::testing::ShippedIctRig();
+  TargetShape target{"tiny", {"jaw"}, false, 0.5, FaceMesh{}};
+  target.mesh.rest_positions_mm.resize(3);
+  auto fit = FitTargetShape(rig, target);
+  ASSERT_FALSE(fit.ok());
+  EXPECT_EQ(fit.status().message(), "target 'tiny' has 3 vertices, the rig's mesh 26719");
+  target.mesh = rig.mesh();
+  target.muscles = {"buccinator"};
+  EXPECT_EQ(FitTargetShape(rig, target).status().message(),
+            "target 'tiny': the rig has no muscle 'buccinator'");
 }
 
 }  // namespace
