@@ -56,3 +56,14 @@ function(mimic_add_test name)
     MIMIC_SHARED_FACE_DIR_DEFAULT="${MIMIC_SHARED_FACE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
 endfunction()
+
+# mimic_add_fuzzer(<name> DEPS ...): the libFuzzer target <name> from <name>.cc in the calling
+# folder; MIMIC_ASSET_DIR points at the shipped assets for targets that need the rig.
+function(mimic_add_fuzzer name)
+  cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
+  add_executable(${name} ${name}.cc)
+  target_compile_options(${name} PRIVATE ${MIMIC_WARNING_FLAGS})
+  target_compile_definitions(${name} PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+endfunction()
