@@ -93,7 +93,7 @@ Result<KeyedAnimation> ParseKeyedAnimation(std::string_view text,
     return InvalidArgument(std::string(source) + ": not valid JSON: " + e.what());
   }
   const std::string path(source);
-  if (!doc.is_object() || doc.value("format", "") != "mimic-keys") {
+  if (!doc.is_object() || !doc.contains("format") || doc["format"] != "mimic-keys") {
     return InvalidArgument(path + ": not a mimic keys file (needs \"format\": \"mimic-keys\")");
   }
   KeyedAnimation animation;

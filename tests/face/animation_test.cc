@@ -66,6 +66,9 @@ TEST(KeyedAnimation, BadKeysNameTheEntry) {
             "keys.json.tongue[0]: the rig has no tongue pose for viseme 'Zh'");
   EXPECT_EQ(error(R"({"format": "mimic-keys"})"), "keys.json: has no keys after time 0 and no duration_s");
   EXPECT_EQ(error(R"([1, 2])"), "keys.json: not a mimic keys file (needs \"format\": \"mimic-keys\")");
+  // Found by the fuzzer: a format that is not a string.
+  EXPECT_EQ(error(R"({"format": 777779700000})"),
+            "keys.json: not a mimic keys file (needs \"format\": \"mimic-keys\")");
   EXPECT_NE(error("{").find("keys.json: not valid JSON"), std::string::npos);
 }
 
