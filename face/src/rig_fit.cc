@@ -155,7 +155,8 @@ Result<std::vector<TargetShape>> ReadFitTargets(std::string_view rig_json,
     const json& t = doc["fit_targets"][i];
     const std::string at = where + "[" + std::to_string(i) + "]";
     if (!t.is_object() || !t.contains("file") || !t["file"].is_string() || !t.contains("muscles") ||
-        !t["muscles"].is_array() || (t.contains("goal") && !t["goal"].is_number())) {
+        !t["muscles"].is_array() || (t.contains("goal") && !t["goal"].is_number()) ||
+        (t.contains("blink_left") && !t["blink_left"].is_boolean())) {
       return InvalidArgument(
           at + ": needs \"file\", a list of \"muscles\" and optionally \"goal\" and \"blink_left\"");
     }
