@@ -33,6 +33,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_subdirectory(core)
 add_subdirectory(capture)
+add_subdirectory(tracking)
 add_subdirectory(face)
 add_subdirectory(viewer)
 add_subdirectory(app)

@@ -35,3 +35,15 @@ target_compile_definitions(viewer_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE
 if(MIMIC_VIEWER_HAS_WINDOW)
   mimic_add_test(viewer_window_test SOURCES viewer/window_test.cc DEPS mimic::viewer)
 endif()
+
+mimic_add_test(simulation_test
+  SOURCES app/simulation_test.cc app/tracking_accuracy_test.cc
+  DEPS mimic::app mimic_test_support)
+target_compile_definitions(simulation_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+
+mimic_add_test(tracking_test
+  SOURCES tracking/formats_test.cc tracking/geometry_test.cc tracking/cleaner_test.cc
+    tracking/real_capture_test.cc
+  DEPS mimic::tracking mimic::capture mimic_test_support)
+# White-box tests of the internal assignment, grid and registration.
+target_include_directories(tracking_test PRIVATE ${PROJECT_SOURCE_DIR}/tracking/src)

@@ -21,6 +21,10 @@ void AddPoseCommand(CLI::App& cli, int* exit_code);
 void AddGalleryCommand(CLI::App& cli, int* exit_code);
 void AddAnimateCommand(CLI::App& cli, int* exit_code);
 void AddRigCommand(CLI::App& cli, int* exit_code);
+void AddSimulateCommand(CLI::App& cli, int* exit_code);
+void AddCleanCommand(CLI::App& cli, int* exit_code);
+void AddScoreCommand(CLI::App& cli, int* exit_code);
+void AddTemplateCommand(CLI::App& cli, int* exit_code);
 
 // A command's failure: prints "<command>: <status>" to stderr and sets the exit code to 1.
 inline auto FailureReporter(std::string command, int* exit_code) {

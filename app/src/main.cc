@@ -18,6 +18,10 @@ int main(int argc, char** argv) {
   mimic::app::AddGalleryCommand(cli, &exit_code);
   mimic::app::AddAnimateCommand(cli, &exit_code);
   mimic::app::AddRigCommand(cli, &exit_code);
+  mimic::app::AddSimulateCommand(cli, &exit_code);
+  mimic::app::AddCleanCommand(cli, &exit_code);
+  mimic::app::AddScoreCommand(cli, &exit_code);
+  mimic::app::AddTemplateCommand(cli, &exit_code);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

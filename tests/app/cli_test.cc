@@ -313,3 +313,87 @@ TEST_F(MimicFaceCli, AnimateEncodesAnMp4WithFfmpeg) {
 }
 
 }  // namespace
+
+// Simulate, clean and score as a user would: the files and the summaries each step promises.
+TEST(MimicTrackingCli, SimulateCleanScoreAndTemplate) {
+  mimic::testing::TempDir dir;
+  const std::string sim = (dir / "sim").string();
+  const CliRun simulate = Mimic({"simulate", "--out", sim, "--seconds", "6", "--seed", "4"});
+  ASSERT_EQ(simulate.exit_code, 0) << simulate.output;
+  for (const char* file : {"raw.c3d", "truth.c3d", "template.csv", "head.csv"}) {
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(sim) / file)) << file;
+  }
+  const std::string clean = (dir / "clean.c3d").string(), head = (dir / "head.csv").string();
+  const std::string stabilized = (dir / "stabilized.c3d").string();
+  const CliRun cleaned = Mimic({"clean",
+                                sim + "/raw.c3d",
+                                "--template",
+                                sim + "/template.csv",
+                                "--out",
+                                clean,
+                                "--head-out",
+                                head,
+                                "--stabilized",
+                                stabilized});
+  ASSERT_EQ(cleaned.exit_code, 0) << cleaned.output;
+  for (const char* line : {"overlap merged", "filled", "swaps repaired", "head markers      HeadFront"}) {
+    EXPECT_NE(cleaned.output.find(line), std::string::npos) << line << "\n" << cleaned.output;
+  }
+  auto take = mimic::capture::ReadC3d(clean);
+  ASSERT_TRUE(take.ok()) << take.status().ToString();
+  EXPECT_EQ(take->session.marker_count(), 106u);
+  EXPECT_EQ(take->session.frame_count(), 720);
+  EXPECT_TRUE(std::filesystem::exists(stabilized));
+  const CliRun score = Mimic(
+      {"score", clean, "--truth", sim + "/truth.c3d", "--head", head, "--truth-head", sim + "/head.csv"});
+  ASSERT_EQ(score.exit_code, 0) << score.output;
+  EXPECT_NE(score.output.find("labeled within 4.0 mm"), std::string::npos) << score.output;
+  EXPECT_NE(score.output.find("rotation error"), std::string::npos) << score.output;
+  const CliRun online = Mimic({"clean",
+                               sim + "/raw.c3d",
+                               "--template",
+                               sim + "/template.csv",
+                               "--out",
+                               (dir / "online.c3d").string(),
+                               "--online"});
+  EXPECT_EQ(online.exit_code, 0) << online.output;
+  const CliRun made = Mimic({"template", clean, "--frame", "10", "--out", (dir / "t.csv").string()});
+  EXPECT_EQ(made.exit_code, 0) << made.output;
+  EXPECT_NE(made.output.find("106 markers"), std::string::npos) << made.output;
+}
+
+TEST(MimicTrackingCli, CleanNamesWhatIsWrong) {
+  mimic::testing::TempDir dir;
+  const std::string sim = (dir / "sim").string();
+  ASSERT_EQ(Mimic({"simulate", "--out", sim, "--seconds", "1", "--faults", "none"}).exit_code, 0);
+  const std::string raw = sim + "/raw.c3d", out = (dir / "out.c3d").string();
+  CliRun run = Mimic({"clean", raw, "--template", (dir / "absent.csv").string(), "--out", out});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("absent.csv: cannot open"), std::string::npos) << run.output;
+  run = Mimic({"clean", raw, "--template", sim + "/template.csv", "--out", out, "--reference-frame", "500"});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("reference frame 500 is outside the take's 0..119"), std::string::npos)
+      << run.output;
+  {
+    std::ofstream bad(dir / "bad.csv");
+    bad << "label,x,y,z,role\nA,1,2,3,face\nB,1,oops,3,face\n";
+  }
+  run = Mimic({"clean", raw, "--template", (dir / "bad.csv").string(), "--out", out});
+  EXPECT_NE(run.output.find("bad.csv: line 3: column 3 (y)"), std::string::npos) << run.output;
+  run = Mimic({"clean", Sample("amass_Eb015pi"), "--template", sim + "/template.csv", "--out", out});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("reference frame 0: "), std::string::npos) << run.output;
+  run = Mimic({"clean", raw, "--template", sim + "/template.csv", "--out", raw});
+  EXPECT_NE(run.output.find("is the input"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+TEST(MimicTrackingCli, SimulateRefusesBadArguments) {
+  mimic::testing::TempDir dir;
+  CliRun run = Mimic({"simulate", "--out", (dir / "a").string(), "--seconds", "0"});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("seconds"), std::string::npos) << run.output;
+  run = Mimic({"simulate", "--out", (dir / "a").string(), "--faults", "bogus"});
+  EXPECT_NE(run.exit_code, 0);
+  EXPECT_NE(run.output.find("bogus"), std::string::npos) << run.output;
+}

@@ -1,0 +1,100 @@
+// A uniform hash grid over one frame's points, rebuilt every frame without allocating once warm:
+// radius queries cost the same whatever the number of markers.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+namespace mimic::tracking {
+
+class PointGrid {
+ public:
+  // Queries may use any radius up to half of `cell_mm`.
+  void Build(std::span<const Eigen::Vector3d> points, double cell_mm) {
+    points_ = points;
+    inverse_cell_ = 1.0 / cell_mm;
+    entries_.resize(points.size());
+    for (size_t i = 0; i < points.size(); ++i) entries_[i] = {KeyOf(CellOf(points[i])), uint32_t(i)};
+    std::sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
+    size_t table_size = 16;
+    while (table_size < 4 * points.size()) table_size *= 2;
+    mask_ = table_size - 1;
+    slots_.assign(table_size, Slot{});
+    for (size_t i = 0; i < entries_.size();) {
+      size_t end = i + 1;
+      while (end < entries_.size() && entries_[end].key == entries_[i].key) ++end;
+      size_t s = Hash(entries_[i].key) & mask_;
+      while (slots_[s].count != 0) s = (s + 1) & mask_;
+      slots_[s] = {entries_[i].key, uint32_t(i), uint32_t(end - i)};
+      i = end;
+    }
+  }
+
+  // Calls visit(index, squared distance) for every point within `radius_mm` of `query`.
+  template <typename Visit>
+  void ForEachWithin(const Eigen::Vector3d& query, double radius_mm, Visit&& visit) const {
+    if (entries_.empty()) return;
+    const Eigen::Vector3d scaled = query * inverse_cell_;
+    // With cells at least twice the radius, the ball touches at most the 2x2x2 block of cells
+    // nearest the query.
+    int64_t low[3];
+    for (int a = 0; a < 3; ++a) low[a] = int64_t(std::floor(scaled[a] - 0.5));
+    const double r2 = radius_mm * radius_mm;
+    for (int dx = 0; dx < 2; ++dx) {
+      for (int dy = 0; dy < 2; ++dy) {
+        for (int dz = 0; dz < 2; ++dz) {
+          const uint64_t key = KeyOf({low[0] + dx, low[1] + dy, low[2] + dz});
+          for (size_t s = Hash(key) & mask_; slots_[s].count != 0; s = (s + 1) & mask_) {
+            if (slots_[s].key != key) continue;
+            for (uint32_t e = slots_[s].first; e < slots_[s].first + slots_[s].count; ++e) {
+              const uint32_t index = entries_[e].index;
+              const double d2 = (points_[index] - query).squaredNorm();
+              if (d2 <= r2) visit(index, d2);
+            }
+            break;
+          }
+        }
+      }
+    }
+  }
+
+ private:
+  struct Entry {
+    uint64_t key;
+    uint32_t index;
+  };
+  struct Slot {
+    uint64_t key = 0;
+    uint32_t first = 0;
+    uint32_t count = 0;  // 0: empty
+  };
+  struct Cell {
+    int64_t x, y, z;
+  };
+
+  Cell CellOf(const Eigen::Vector3d& p) const {
+    return {int64_t(std::floor(p.x() * inverse_cell_)),
+            int64_t(std::floor(p.y() * inverse_cell_)),
+            int64_t(std::floor(p.z() * inverse_cell_))};
+  }
+  // 21 bits an axis: +-1e6 cells, kilometres at millimetre cells.
+  static uint64_t KeyOf(Cell c) {
+    constexpr int64_t kBias = int64_t(1) << 20;
+    constexpr uint64_t kMask = (uint64_t(1) << 21) - 1;
+    return (uint64_t(c.x + kBias) & kMask) | ((uint64_t(c.y + kBias) & kMask) << 21) |
+           ((uint64_t(c.z + kBias) & kMask) << 42);
+  }
+  static size_t Hash(uint64_t key) { return size_t((key * 0x9E3779B97F4A7C15ull) >> 17); }
+
+  std::span<const Eigen::Vector3d> points_;
+  double inverse_cell_ = 1.0;
+  std::vector<Entry> entries_;
+  std::vector<Slot> slots_;
+  size_t mask_ = 0;
+};
+
+}  // namespace mimic::tracking
