@@ -406,6 +406,100 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
     }
   }
 
+  // Each driving muscle's field: how its movement spreads when it alone is active. Movement flows
+  // outwards in steps: step 0 moves the source, each later step the muscles pulled by those moved
+  // before it, and a vertex of a muscle moved at step k follows the nearest (in reach) of its
+  // pullers moved before step k. That choice depends only on the graph and the anchors, so it is
+  // made here once; a linear source's field is then fixed up to its activation, and the jaw's is
+  // its rigid motion carried along the same fixed steps every frame.
+  {
+    const uint32_t n = uint32_t(rig.muscles_.size());
+    std::vector<uint8_t> placed(n, 0);
+    while (rig.topological_.size() < n) {
+      bool progress = false;
+      for (uint32_t i = 0; i < n; ++i) {
+        if (placed[i]) continue;
+        bool ready = true;
+        for (uint32_t from : rig.muscles_[i].pulled_by) ready &= placed[from] != 0;
+        if (!ready) continue;
+        placed[i] = 1;
+        rig.topological_.push_back(i);
+        progress = true;
+      }
+      if (!progress) return InvalidArgument("rig: connections form a cycle");
+    }
+    const auto& first = rig.muscle_first_;
+    const uint32_t total = first.back() + uint32_t(rig.muscles_.back().rest_mm.size());
+    std::vector<Eigen::Vector3f> pull(total, Eigen::Vector3f::Zero()), bulge(total, Eigen::Vector3f::Zero());
+    std::vector<int> level(n);
+    std::vector<uint32_t> now;
+    rig.fields_.resize(n);
+    for (uint32_t s = 0; s < n; ++s) {
+      const Muscle& source = rig.muscles_[s];
+      if (!source.driving) continue;
+      SourceField& field = rig.fields_[s];
+      std::fill(level.begin(), level.end(), -1);
+      level[s] = 0;
+      field.reached.push_back(s);
+      for (int step = 1;; ++step) {
+        now.clear();
+        for (uint32_t i = 0; i < n; ++i) {
+          if (level[i] >= 0) continue;
+          for (uint32_t from : rig.muscles_[i].pulled_by) {
+            if (level[from] >= 0 && level[from] < step) {
+              now.push_back(i);
+              break;
+            }
+          }
+        }
+        if (now.empty()) break;
+        for (uint32_t i : now) {
+          level[i] = step;
+          field.reached.push_back(i);
+          const Muscle& m = rig.muscles_[i];
+          for (uint32_t v = 0; v < m.rest_mm.size(); ++v) {
+            const MuscleAnchor* best = nullptr;
+            uint32_t from = 0;
+            for (size_t k = 0; k < m.pulled_by.size(); ++k) {
+              const int l = level[m.pulled_by[k]];
+              if (l < 0 || l >= step) continue;
+              const MuscleAnchor& anchor = m.anchors[k][v];
+              if (anchor.weight > 0.0f && (best == nullptr || anchor.distance_mm < best->distance_mm)) {
+                best = &anchor;
+                from = m.pulled_by[k];
+              }
+            }
+            if (best == nullptr) continue;
+            const auto& tri = rig.muscles_[from].triangles[best->triangle];
+            field.steps.push_back({first[i] + v,
+                                   {first[from] + tri[0], first[from] + tri[1], first[from] + tri[2]},
+                                   best->weight * best->barycentric});
+          }
+        }
+      }
+      if (source.rigid) continue;
+      for (uint32_t v = 0; v < source.rest_mm.size(); ++v) {
+        pull[first[s] + v] = source.pull_mm[v];
+        bulge[first[s] + v] = source.bulge_mm[v];
+      }
+      for (const FollowStep& f : field.steps) {
+        pull[f.vertex] =
+            f.weight[0] * pull[f.from[0]] + f.weight[1] * pull[f.from[1]] + f.weight[2] * pull[f.from[2]];
+        bulge[f.vertex] =
+            f.weight[0] * bulge[f.from[0]] + f.weight[1] * bulge[f.from[1]] + f.weight[2] * bulge[f.from[2]];
+      }
+      for (uint32_t m : field.reached) {
+        for (uint32_t v = first[m]; v < first[m] + rig.muscles_[m].rest_mm.size(); ++v) {
+          if (!pull[v].isZero(0.0f) || !bulge[v].isZero(0.0f))
+            field.entries.push_back({v, pull[v], bulge[v]});
+          pull[v] = bulge[v] = Eigen::Vector3f::Zero();
+        }
+      }
+      field.steps.clear();
+      field.steps.shrink_to_fit();
+    }
+  }
+
   // Where the lips touch.
   {
     std::vector<uint32_t> upper, lower;
@@ -548,91 +642,70 @@ Status FaceRig::Validate(const RigPose& pose) const {
   return Status::Ok();
 }
 
-void FaceRig::MoveMuscle(uint32_t index, const RigPose& pose, RigState* state) const {
-  const Muscle& m = muscles_[index];
-  auto& delta = state->muscle_delta_mm[index];
-  const MuscleActivation& a = pose.muscles[index];
-  const bool active = m.driving && (a.contraction != 0.0f || a.bulge != 0.0f);
-  if (active && m.rigid) {
-    const Eigen::Isometry3f jaw =
-        JawTransform(definition_.jaw.hinge, a.contraction * definition_.jaw.max_opening_deg);
-    for (size_t v = 0; v < m.rest_mm.size(); ++v) delta[v] = jaw * m.rest_mm[v] - m.rest_mm[v];
-    return;
-  }
-  if (active) {
-    for (size_t v = 0; v < m.rest_mm.size(); ++v)
-      delta[v] = a.contraction * m.pull_mm[v] + a.bulge * m.bulge_mm[v];
-    return;
-  }
-  // Driven: each vertex follows the closest muscle that has already moved, with its falloff.
-  for (size_t v = 0; v < m.rest_mm.size(); ++v) {
-    const MuscleAnchor* best = nullptr;
-    uint32_t from = 0;
-    for (size_t k = 0; k < m.pulled_by.size(); ++k) {
-      if (state->moved[m.pulled_by[k]] != 1) continue;
-      const MuscleAnchor& anchor = m.anchors[k][v];
-      if (anchor.weight > 0.0f && (best == nullptr || anchor.distance_mm < best->distance_mm)) {
-        best = &anchor;
-        from = m.pulled_by[k];
-      }
-    }
-    delta[v] = best == nullptr
-                   ? Eigen::Vector3f::Zero()
-                   : Eigen::Vector3f(best->weight * Interpolate(state->muscle_delta_mm[from],
-                                                                muscles_[from].triangles[best->triangle],
-                                                                best->barycentric));
-  }
-}
-
 void FaceRig::Evaluate(const RigPose& pose, RigState* state) const {
   const auto& rest = mesh_->rest_positions_mm;
+  const size_t n = muscles_.size();
   state->positions_mm.assign(rest.begin(), rest.end());
-  state->muscle_delta_mm.resize(muscles_.size());
-  state->muscle_positions_mm.resize(muscles_.size());
-  state->moved.assign(muscles_.size(), 0);
+  auto& all = state->all_muscle_delta_mm;
+  all.assign(muscle_first_.back() + muscles_.back().rest_mm.size(), Eigen::Vector3f::Zero());
+  state->moved.assign(n, 0);
   state->order.clear();
-  for (size_t i = 0; i < muscles_.size(); ++i) {
-    state->muscle_delta_mm[i].assign(muscles_[i].rest_mm.size(), Eigen::Vector3f::Zero());
-  }
 
-  // Step 0 moves the active driving muscles; each later step moves the muscles pulled by those
-  // moved before it. `moved` is 1 for muscles moved in earlier steps, 2 during the current one.
-  for (uint32_t i = 0; i < muscles_.size(); ++i) {
-    const auto& a = pose.muscles[i];
-    if (muscles_[i].driving && (a.contraction != 0.0f || a.bulge != 0.0f)) {
-      MoveMuscle(i, pose, state);
-      state->moved[i] = 2;
-      state->order.push_back(i);
-    }
-  }
-  for (size_t step_begin = 0; step_begin < state->order.size();) {
-    const size_t step_end = state->order.size();
-    for (size_t k = step_begin; k < step_end; ++k) state->moved[state->order[k]] = 1;
-    for (uint32_t i = 0; i < muscles_.size(); ++i) {
-      if (state->moved[i] != 0) continue;
-      bool reached = false;
-      for (uint32_t from : muscles_[i].pulled_by) reached |= state->moved[from] == 1;
-      if (!reached) continue;
-      MoveMuscle(i, pose, state);
-      state->moved[i] = 2;
-      state->order.push_back(i);
-    }
-    step_begin = step_end;
-  }
-
-  if (!state->order.empty()) {
-    auto& all = state->all_muscle_delta_mm;
-    all.resize(muscle_first_.empty() ? 0 : muscle_first_.back() + muscles_.back().rest_mm.size());
-    for (size_t m = 0; m < muscles_.size(); ++m) {
-      std::copy(
-          state->muscle_delta_mm[m].begin(), state->muscle_delta_mm[m].end(), all.begin() + muscle_first_[m]);
-    }
-    for (size_t i = 0; i < skin_vertices_.size(); ++i) {
-      Eigen::Vector3f d = Eigen::Vector3f::Zero();
-      for (uint32_t k = skin_row_offsets_[i]; k < skin_row_offsets_[i + 1]; ++k) {
-        d += skin_weights_[k].weight * all[skin_weights_[k].muscle_vertex];
+  // The muscles' movement is the sum of the active muscles' fields. The jaw's (the only rigid
+  // muscle, first) is carried along its steps while `all` holds nothing else; the others are
+  // their fields scaled by their activations. So a muscle that is active and pulled moves by its
+  // own action plus what its pullers bring, and nothing jumps when an activation leaves zero.
+  bool any = false;
+  for (uint32_t s = 0; s < n; ++s) {
+    const Muscle& m = muscles_[s];
+    const MuscleActivation& a = pose.muscles[s];
+    if (!m.driving || (a.contraction == 0.0f && a.bulge == 0.0f)) continue;
+    any = true;
+    const SourceField& field = fields_[s];
+    for (uint32_t r : field.reached) state->moved[r] = 1;
+    if (m.rigid) {
+      const Eigen::Isometry3f jaw =
+          JawTransform(definition_.jaw.hinge, a.contraction * definition_.jaw.max_opening_deg);
+      for (size_t v = 0; v < m.rest_mm.size(); ++v) {
+        all[muscle_first_[s] + v] = jaw * m.rest_mm[v] - m.rest_mm[v];
       }
-      state->positions_mm[skin_vertices_[i]] += d;
+      for (const FollowStep& f : field.steps) {
+        all[f.vertex] =
+            f.weight[0] * all[f.from[0]] + f.weight[1] * all[f.from[1]] + f.weight[2] * all[f.from[2]];
+      }
+      continue;
+    }
+    for (const FieldEntry& e : field.entries) {
+      all[e.vertex] += a.contraction * e.pull_mm + a.bulge * e.bulge_mm;
+    }
+  }
+  for (uint32_t i : topological_) {
+    if (state->moved[i]) state->order.push_back(i);
+  }
+  state->muscle_delta_mm.resize(n);
+  state->muscle_positions_mm.resize(n);
+  for (size_t m = 0; m < n; ++m) {
+    const auto begin = all.begin() + muscle_first_[m];
+    state->muscle_delta_mm[m].assign(begin, begin + muscles_[m].rest_mm.size());
+  }
+
+  if (any) {
+    // The skin map, over the deltas padded to four lanes, with two sums so the additions overlap.
+    auto& padded = state->padded_delta_mm;
+    padded.resize(all.size());
+    for (size_t v = 0; v < all.size(); ++v) padded[v] << all[v], 0.0f;
+    const Eigen::Vector4f* delta = padded.data();
+    const SkinWeight* weights = skin_weights_.data();
+    for (size_t i = 0; i < skin_vertices_.size(); ++i) {
+      Eigen::Vector4f d0 = Eigen::Vector4f::Zero(), d1 = Eigen::Vector4f::Zero();
+      uint32_t k = skin_row_offsets_[i];
+      const uint32_t end = skin_row_offsets_[i + 1];
+      for (; k + 1 < end; k += 2) {
+        d0 += weights[k].weight * delta[weights[k].muscle_vertex];
+        d1 += weights[k + 1].weight * delta[weights[k + 1].muscle_vertex];
+      }
+      if (k < end) d0 += weights[k].weight * delta[weights[k].muscle_vertex];
+      state->positions_mm[skin_vertices_[i]] += (d0 + d1).head<3>();
     }
   }
 

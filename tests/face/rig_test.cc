@@ -226,7 +226,8 @@ TEST(FaceRig, PropagatesAlongConnectionsOnce) {
   pose.muscles[rig.FindMuscle("zygomatic_major_l").value()].contraction = 1.0f;
   RigState state;
   rig.Evaluate(pose, &state);
-  // The smile muscle moves first, then the lip ring it pulls, then the inner ring the outer pulls.
+  // The smile muscle moves first, then the lip ring it pulls, then the inner ring the outer pulls
+  // (`order` lists the muscles that moved, pullers first).
   ASSERT_GE(state.order.size(), 3u);
   EXPECT_EQ(rig.muscles()[state.order[0]].name, "zygomatic_major_l");
   std::vector<uint32_t> sorted = state.order;
@@ -239,6 +240,94 @@ TEST(FaceRig, PropagatesAlongConnectionsOnce) {
   EXPECT_LT(position("orbicularis_oris_outer"), position("orbicularis_oris_inner"));
   EXPECT_EQ(std::find(state.order.begin(), state.order.end(), rig.FindMuscle("inner_frontalis_l").value()),
             state.order.end());
+}
+
+// The largest movement of any head vertex between two evaluations.
+float LargestStep(const std::vector<Eigen::Vector3f>& a, const std::vector<Eigen::Vector3f>& b) {
+  float worst = 0.0f;
+  for (size_t v = 0; v < a.size(); ++v) worst = std::max(worst, (a[v] - b[v]).norm());
+  return worst;
+}
+
+// A performance must not jump: an activation leaving zero, with the jaw open or shut, moves the
+// skin by an amount proportional to the activation (it once teleported the lower lip by 11 mm when
+// the lip ring left zero with the jaw at 0.3, because an active muscle stopped following the jaw).
+TEST(FaceRig, EveryActivationMovesTheSkinContinuously) {
+  const FaceRig& rig = ShippedIctRig();
+  RigState state;
+  std::vector<Eigen::Vector3f> before;
+  // Evaluates `pose` with `channel` (one of its activations) at each of `levels` and returns the
+  // largest step between consecutive levels.
+  auto sweep = [&](const RigPose& pose, float* channel, std::initializer_list<float> levels) {
+    float worst = 0.0f;
+    bool first = true;
+    for (float level : levels) {
+      *channel = level;
+      rig.Evaluate(pose, &state);
+      if (!first) worst = std::max(worst, LargestStep(state.positions_mm, before));
+      before = state.positions_mm;
+      first = false;
+    }
+    return worst;
+  };
+  for (uint32_t m = 1; m < rig.muscles().size(); ++m) {
+    for (float jaw : {0.0f, 0.1f, 0.3f}) {
+      for (bool bulge : {false, true}) {
+        RigPose pose = rig.NeutralPose();
+        pose.muscles[0].contraction = jaw;
+        MuscleActivation& a = pose.muscles[m];
+        float* channel = bulge ? &a.bulge : &a.contraction;
+        const std::string what =
+            rig.muscles()[m].name + (bulge ? " bulge" : " contraction") + " at jaw " + std::to_string(jaw);
+        // 0.2 mm per 0.0025 of activation, however the sweep is cut.
+        EXPECT_LT(sweep(pose, channel, {0.0f, 0.0025f, 0.005f, 0.0075f, 0.01f}), 0.2f) << what;
+        EXPECT_LT(sweep(pose, channel, {0.0f, 0.0001f}), 0.008f) << what;
+        EXPECT_LT(sweep(pose, channel, {0.5f, 0.5025f}), 0.2f) << what;
+      }
+    }
+  }
+  // The jaw opening from shut and from half open, with another muscle held.
+  for (const char* held : {"orbicularis_oris_outer",
+                           "mentalis",
+                           "zygomatic_major_l",
+                           "risorius_l",
+                           "depressor_labii_inferioris_l",
+                           "triangularis_l"}) {
+    RigPose pose = rig.NeutralPose();
+    pose.muscles[rig.FindMuscle(held).value()].contraction = 0.5f;
+    float* jaw = &pose.muscles[0].contraction;
+    EXPECT_LT(sweep(pose, jaw, {0.0f, 0.0025f, 0.005f, 0.0075f, 0.01f}), 0.2f) << held;
+    EXPECT_LT(sweep(pose, jaw, {0.0f, 0.0001f}), 0.008f) << held;
+    EXPECT_LT(sweep(pose, jaw, {0.5f, 0.5025f}), 0.2f) << held;
+  }
+}
+
+// Each active muscle contributes its own field (its action and what it drags along the
+// connections), and the fields add: a pulled muscle that is active also follows its pullers.
+TEST(FaceRig, ActiveMusclesFieldsAdd) {
+  const FaceRig& rig = ShippedIctRig();
+  const uint32_t outer = rig.FindMuscle("orbicularis_oris_outer").value();
+  const uint32_t zyg = rig.FindMuscle("zygomatic_major_l").value();
+  const uint32_t ment = rig.FindMuscle("mentalis").value();
+  auto deltas = [&](std::vector<std::pair<uint32_t, float>> activations) {
+    RigPose pose = rig.NeutralPose();
+    for (const auto& [m, a] : activations) pose.muscles[m].contraction = a;
+    RigState state;
+    rig.Evaluate(pose, &state);
+    return state.all_muscle_delta_mm;
+  };
+  const auto both = deltas({{outer, 0.4f}, {zyg, 0.7f}, {ment, 0.3f}});
+  const auto a = deltas({{outer, 0.4f}}), b = deltas({{zyg, 0.7f}}), c = deltas({{ment, 0.3f}});
+  for (size_t v = 0; v < both.size(); ++v) EXPECT_LT((both[v] - a[v] - b[v] - c[v]).norm(), 1e-4f) << v;
+  // With the jaw open, the lip ring and chin still ride the jaw when they contract a little.
+  const auto jaw = deltas({{0, 0.3f}});
+  const auto jaw_and_ring = deltas({{0, 0.3f}, {outer, 0.002f}, {ment, 0.002f}});
+  float moved = 0.0f;
+  for (size_t v = 0; v < jaw.size(); ++v) {
+    moved = std::max(moved, jaw[v].norm());
+    EXPECT_LT((jaw_and_ring[v] - jaw[v]).norm(), 0.05f) << v;
+  }
+  EXPECT_GT(moved, 5.0f);
 }
 
 TEST(FaceRig, BulgeMovesOutwardWithoutContraction) {

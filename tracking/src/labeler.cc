@@ -68,7 +68,7 @@ struct FrameLabeler::Impl {
   GatedAssignment assignment;
   std::vector<AssignmentCandidate> candidates;
   std::vector<double> unassigned_cost;
-  std::vector<int32_t> point_of_label;
+  std::vector<int32_t> point_of_label, first_pass;
   std::vector<Eigen::Vector3d> predicted_reference, predicted_world;
   std::vector<Eigen::Vector3d> fit_reference, fit_observed;
   std::vector<double> fit_weights;
@@ -181,7 +181,8 @@ struct FrameLabeler::Impl {
     }
   }
 
-  void Match(std::span<const Eigen::Vector3d> points) {
+  // Matches and returns the assignment's total cost.
+  double Match(std::span<const Eigen::Vector3d> points) {
     candidates.clear();
     const size_t n = marker_template.size();
     // Costs are negative log-likelihoods under each label's Gaussian prediction (the gate is three
@@ -200,6 +201,14 @@ struct FrameLabeler::Impl {
       });
     }
     assignment.Solve(n, points.size(), candidates, unassigned_cost, point_of_label);
+    double total = 0.0;
+    for (size_t i = 0; i < n; ++i) {
+      if (point_of_label[i] < 0) total += unassigned_cost[i];
+    }
+    for (const AssignmentCandidate& c : candidates) {
+      if (point_of_label[c.label] == int32_t(c.point)) total += c.cost;
+    }
+    return total;
   }
 
   // Fits the head to the matched points; false when nothing could be fitted.
@@ -329,8 +338,9 @@ struct FrameLabeler::Impl {
       if (point_of_label[i] >= 0) {
         const Eigen::Vector3d s = head.ApplyInverse(points[size_t(point_of_label[i])]);
         if (state.lost[i] == 0) {
-          // Damped, bounded velocity: a jitter spike must not throw the next prediction far.
-          Eigen::Vector3d v = 0.7 * (s - state.reference[i]);
+          // Damped, bounded velocity: a jitter spike or a noisy head pose must not throw the next
+          // prediction far.
+          Eigen::Vector3d v = 0.5 * (s - state.reference[i]);
           const double speed = v.norm();
           if (speed > 4.0) v *= 4.0 / speed;
           state.velocity[i] = v;
@@ -453,15 +463,22 @@ void FrameLabeler::Step(std::span<const Eigen::Vector3d> points) {
   RigidTransform predicted = s.head;
   if (s.have_previous_head) predicted = (s.head * s.previous_head.Inverse()) * s.head;
   m.Predict(predicted);
-  m.Match(points);
+  const double predicted_cost = m.Match(points);
   RigidTransform head;
   bool fitted = m.FitHead(points, &head);
   if (fitted && m.PoseDifferenceMm(head, predicted) > 0.5) {
-    // The head moved unlike its prediction: match again from where it really is.
+    // The head moved unlike its prediction: match again from the fitted pose, and keep whichever
+    // matching explains the frame better (a fit thrown by a bad point must not relabel the face).
     ++m.stats.second_passes;
+    m.first_pass = m.point_of_label;
     m.Predict(head);
-    m.Match(points);
-    fitted = m.FitHead(points, &head);
+    if (m.Match(points) <= predicted_cost) {
+      fitted = m.FitHead(points, &head);
+    } else {
+      m.point_of_label = m.first_pass;
+      m.Predict(predicted);
+      fitted = m.FitHead(points, &head);
+    }
   }
   if (!fitted) {
     head = predicted;

@@ -3,7 +3,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <span>
@@ -17,20 +16,21 @@ class PointGrid {
   void Build(std::span<const Eigen::Vector3d> points, double cell_mm) {
     points_ = points;
     inverse_cell_ = 1.0 / cell_mm;
-    entries_.resize(points.size());
-    for (size_t i = 0; i < points.size(); ++i) entries_[i] = {KeyOf(CellOf(points[i])), uint32_t(i)};
-    std::sort(entries_.begin(), entries_.end(), [](const Entry& a, const Entry& b) { return a.key < b.key; });
     size_t table_size = 16;
-    while (table_size < 4 * points.size()) table_size *= 2;
+    while (table_size < 2 * points.size()) table_size *= 2;
     mask_ = table_size - 1;
-    slots_.assign(table_size, Slot{});
-    for (size_t i = 0; i < entries_.size();) {
-      size_t end = i + 1;
-      while (end < entries_.size() && entries_[end].key == entries_[i].key) ++end;
-      size_t s = Hash(entries_[i].key) & mask_;
-      while (slots_[s].count != 0) s = (s + 1) & mask_;
-      slots_[s] = {entries_[i].key, uint32_t(i), uint32_t(end - i)};
-      i = end;
+    // Bucket the points by the hash of their cell (a counting sort): no comparisons, no probing.
+    bucket_start_.assign(table_size + 1, 0);
+    keys_.resize(points.size());
+    for (size_t i = 0; i < points.size(); ++i) {
+      keys_[i] = KeyOf(CellOf(points[i]));
+      ++bucket_start_[(Hash(keys_[i]) & mask_) + 1];
+    }
+    for (size_t b = 0; b < table_size; ++b) bucket_start_[b + 1] += bucket_start_[b];
+    entries_.resize(points.size());
+    fill_.assign(bucket_start_.begin(), bucket_start_.end() - 1);
+    for (size_t i = 0; i < points.size(); ++i) {
+      entries_[fill_[Hash(keys_[i]) & mask_]++] = {keys_[i], uint32_t(i)};
     }
   }
 
@@ -48,14 +48,12 @@ class PointGrid {
       for (int dy = 0; dy < 2; ++dy) {
         for (int dz = 0; dz < 2; ++dz) {
           const uint64_t key = KeyOf({low[0] + dx, low[1] + dy, low[2] + dz});
-          for (size_t s = Hash(key) & mask_; slots_[s].count != 0; s = (s + 1) & mask_) {
-            if (slots_[s].key != key) continue;
-            for (uint32_t e = slots_[s].first; e < slots_[s].first + slots_[s].count; ++e) {
-              const uint32_t index = entries_[e].index;
-              const double d2 = (points_[index] - query).squaredNorm();
-              if (d2 <= r2) visit(index, d2);
-            }
-            break;
+          const size_t bucket = Hash(key) & mask_;
+          for (uint32_t e = bucket_start_[bucket]; e < bucket_start_[bucket + 1]; ++e) {
+            if (entries_[e].key != key) continue;
+            const uint32_t index = entries_[e].index;
+            const double d2 = (points_[index] - query).squaredNorm();
+            if (d2 <= r2) visit(index, d2);
           }
         }
       }
@@ -66,11 +64,6 @@ class PointGrid {
   struct Entry {
     uint64_t key;
     uint32_t index;
-  };
-  struct Slot {
-    uint64_t key = 0;
-    uint32_t first = 0;
-    uint32_t count = 0;  // 0: empty
   };
   struct Cell {
     int64_t x, y, z;
@@ -92,8 +85,9 @@ class PointGrid {
 
   std::span<const Eigen::Vector3d> points_;
   double inverse_cell_ = 1.0;
-  std::vector<Entry> entries_;
-  std::vector<Slot> slots_;
+  std::vector<uint64_t> keys_;
+  std::vector<Entry> entries_;  // grouped by bucket
+  std::vector<uint32_t> bucket_start_, fill_;
   size_t mask_ = 0;
 };
 

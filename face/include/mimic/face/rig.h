@@ -74,8 +74,9 @@ struct RigState {
   std::vector<std::vector<Eigen::Vector3f>> muscle_delta_mm;  // per muscle, per vertex
   std::vector<std::vector<Eigen::Vector3f>> muscle_positions_mm;
   std::vector<Eigen::Vector3f> all_muscle_delta_mm;  // every muscle's deltas, end to end
-  std::vector<uint8_t> moved;
-  std::vector<uint32_t> order;  // muscles in the order they moved
+  std::vector<Eigen::Vector4f> padded_delta_mm;      // the same, padded to four lanes for the skin map
+  std::vector<uint8_t> moved;   // per muscle: 1 if an active muscle reaches it this frame
+  std::vector<uint32_t> order;  // the muscles that moved, pullers before the muscles they pull
 };
 
 class FaceRig {
@@ -112,7 +113,28 @@ class FaceRig {
     float tip, body;
   };
 
-  void MoveMuscle(uint32_t m, const RigPose& pose, RigState* state) const;
+  // How one driving muscle's movement spreads along the connections when it alone is active:
+  // each muscle it reaches follows, per vertex, the nearest (in reach) of its pullers moved at an
+  // earlier step, as a fixed weighted sum of three vertices of that puller. A frame superposes the
+  // fields of the active muscles, so the rig is continuous in every activation and a single
+  // muscle's shape is exactly its own field.
+  struct FollowStep {
+    uint32_t vertex;               // index into all muscles' vertices, end to end (muscle_first_)
+    std::array<uint32_t, 3> from;  // the puller's vertices it follows, same indexing
+    Eigen::Vector3f weight;        // falloff x barycentric coordinate, per vertex of `from`
+  };
+  struct FieldEntry {
+    uint32_t vertex;           // index into all muscles' vertices, end to end
+    Eigen::Vector3f pull_mm;   // its displacement at full contraction of the source
+    Eigen::Vector3f bulge_mm;  // its displacement at full bulge of the source
+  };
+  struct SourceField {
+    std::vector<uint32_t> reached;    // the source and every muscle it moves
+    std::vector<FieldEntry> entries;  // non-rigid source: its field, linear in its activation
+    std::vector<FollowStep> steps;    // rigid source (the jaw): its propagation, run every frame
+  };
+  std::vector<SourceField> fields_;    // per muscle; empty for a muscle that is not driving
+  std::vector<uint32_t> topological_;  // every muscle, pullers before the muscles they pull
 
   const FaceMesh* mesh_ = nullptr;
   RigDefinition definition_;

@@ -37,7 +37,7 @@ struct LabelerOptions {
   HeadMethod head_method = HeadMethod::kLeastSquares;
   // A head marker farther than this from the fitted pose is dropped from the fit (a jitter spike,
   // a wrong match).
-  double head_outlier_mm = 1.5;
+  double head_outlier_mm = 1.0;
   // Without head roles, markers whose position in head coordinates varies less than this are
   // taken as the headband once they have been seen long enough.
   double rigid_motion_mm = 0.6;
