@@ -137,7 +137,7 @@ TEST(StabilizedTake, RepairsAnInjectedSwapAndLeavesCleanDataAlone) {
     }
   }
   StabilizedTake swapped = stabilized;
-  EXPECT_EQ(stabilized.RepairSwaps(), 0);
+  EXPECT_EQ(stabilized.RepairSwaps(25.0), 0);
   // Two neighbours exchange identities for frames 100..114.
   const size_t a = 10;
   size_t b = 0;
@@ -158,7 +158,7 @@ TEST(StabilizedTake, RepairsAnInjectedSwapAndLeavesCleanDataAlone) {
     swapped.SetMeasured(f, a, pb, 0.5f, 1);
     swapped.SetMeasured(f, b, pa, 0.5f, 1);
   }
-  EXPECT_EQ(swapped.RepairSwaps(), 1);
+  EXPECT_EQ(swapped.RepairSwaps(25.0), 1);
   for (int64_t f = 95; f < 120; ++f) {
     EXPECT_LT((swapped.Position(f, a) - stabilized.Position(f, a)).norm(), 1e-9) << f;
   }

@@ -143,18 +143,20 @@ TEST(PointGrid, FindsExactlyThePointsWithinTheRadius) {
   PointGrid grid;
   grid.Build(points, 40.0);
   const auto queries = RandomCloud(rng, 200, 220.0);
-  for (const auto& q : queries) {
-    std::vector<uint32_t> found;
-    grid.ForEachWithin(q, 20.0, [&](uint32_t i, double d2) {
-      found.push_back(i);
-      EXPECT_NEAR(d2, (points[i] - q).squaredNorm(), 1e-9);
-    });
-    std::sort(found.begin(), found.end());
-    std::vector<uint32_t> expected;
-    for (uint32_t i = 0; i < points.size(); ++i) {
-      if ((points[i] - q).norm() <= 20.0) expected.push_back(i);
+  for (const double radius : {20.0, 55.0}) {  // within half a cell, and reaching past the next
+    for (const auto& q : queries) {
+      std::vector<uint32_t> found;
+      grid.ForEachWithin(q, radius, [&](uint32_t i, double d2) {
+        found.push_back(i);
+        EXPECT_NEAR(d2, (points[i] - q).squaredNorm(), 1e-9);
+      });
+      std::sort(found.begin(), found.end());
+      std::vector<uint32_t> expected;
+      for (uint32_t i = 0; i < points.size(); ++i) {
+        if ((points[i] - q).norm() <= radius) expected.push_back(i);
+      }
+      EXPECT_EQ(found, expected);
     }
-    EXPECT_EQ(found, expected);
   }
 }
 

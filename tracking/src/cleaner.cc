@@ -206,7 +206,7 @@ Result<CleanResult> CleanSession(const Session& raw,
                                                                  [](int32_t p) { return p >= 0; }));
   }
   summary.labeled_samples = take.CountKind(SampleKind::kMeasured);
-  if (options.repair_swaps) summary.swaps_repaired = take.RepairSwaps();
+  if (options.repair_swaps) summary.swaps_repaired = take.RepairSwaps(options.labeler.max_gate_mm);
   if (progress) progress("filling gaps", 0.0);
   const GapFillCounts fill = take.FillGaps(options.max_gap_frames);
   summary.filled_samples = fill.samples;

@@ -194,7 +194,7 @@ struct FrameLabeler::Impl {
       const double gate = Gate(i);
       const double sigma = gate / 3.0;
       const double inverse_variance = 1.0 / (sigma * sigma);
-      const double spread_cost = 3.0 * std::log(sigma / base_sigma);
+      const double spread_cost = state.lost[i] == 0 ? 0.0 : 3.0 * std::log(sigma / base_sigma);
       unassigned_cost[i] = 4.5;
       grid.ForEachWithin(predicted_world[i], gate, [&](uint32_t point, double d2) {
         candidates.push_back({uint32_t(i), point, 0.5 * d2 * inverse_variance + spread_cost});
@@ -428,7 +428,7 @@ Status FrameLabeler::Acquire(std::span<const Eigen::Vector3d> points) {
                               " markers were not found among the frame's " + std::to_string(points.size()) +
                               " points");
   }
-  m.grid.Build(points, 2.0 * m.options.max_gate_mm);
+  m.grid.Build(points, 2.0 * m.options.gate_mm);
   RigidTransform head = registration->pose;
   std::fill(m.state.lost.begin(), m.state.lost.end(), 0);
   // Alternate matching and fitting: the face may wear another expression than the template.
@@ -458,7 +458,7 @@ void FrameLabeler::Step(std::span<const Eigen::Vector3d> points) {
   Impl& m = *impl_;
   State& s = m.state;
   ++m.stats.frames;
-  m.grid.Build(points, 2.0 * m.options.max_gate_mm);
+  m.grid.Build(points, 2.0 * m.options.gate_mm);
   // Constant-velocity prediction of the head from its last two poses.
   RigidTransform predicted = s.head;
   if (s.have_previous_head) predicted = (s.head * s.previous_head.Inverse()) * s.head;

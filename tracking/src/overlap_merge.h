@@ -3,12 +3,11 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <numeric>
 #include <span>
 #include <vector>
-
-#include "point_grid.h"
 
 namespace mimic::tracking {
 
@@ -24,13 +23,20 @@ class OverlapMerger {
     parent_.resize(n);
     std::iota(parent_.begin(), parent_.end(), 0u);
     if (merge_mm > 0.0) {
-      grid_.Build(points, 2.0 * merge_mm);
-      for (uint32_t i = 0; i < n; ++i) {
-        grid_.ForEachWithin(points[i], merge_mm, [&](uint32_t j, double) {
-          if (j <= i) return;
-          const uint32_t a = Find(i), b = Find(j);
-          if (a != b) parent_[std::max(a, b)] = std::min(a, b);
-        });
+      // Sweep along x: only points within merge_mm in x can be within merge_mm at all.
+      order_.resize(n);
+      std::iota(order_.begin(), order_.end(), 0u);
+      std::sort(order_.begin(), order_.end(), [&](uint32_t a, uint32_t b) {
+        return points[a].x() < points[b].x();
+      });
+      const double merge2 = merge_mm * merge_mm;
+      for (size_t a = 0; a < n; ++a) {
+        const Eigen::Vector3d& p = points[order_[a]];
+        for (size_t b = a + 1; b < n && points[order_[b]].x() - p.x() < merge_mm; ++b) {
+          if ((points[order_[b]] - p).squaredNorm() >= merge2) continue;
+          const uint32_t x = Find(order_[a]), y = Find(order_[b]);
+          if (x != y) parent_[std::max(x, y)] = std::min(x, y);
+        }
       }
     }
     merged->clear();
@@ -59,8 +65,7 @@ class OverlapMerger {
     return x;
   }
 
-  PointGrid grid_;
-  std::vector<uint32_t> parent_, index_of_root_, counts_;
+  std::vector<uint32_t> parent_, order_, index_of_root_, counts_;
 };
 
 }  // namespace mimic::tracking

@@ -12,7 +12,6 @@ namespace mimic::tracking {
 
 class PointGrid {
  public:
-  // Queries may use any radius up to half of `cell_mm`.
   void Build(std::span<const Eigen::Vector3d> points, double cell_mm) {
     points_ = points;
     inverse_cell_ = 1.0 / cell_mm;
@@ -34,20 +33,21 @@ class PointGrid {
     }
   }
 
-  // Calls visit(index, squared distance) for every point within `radius_mm` of `query`.
+  // Calls visit(index, squared distance) for every point within `radius_mm` of `query`. Cheapest
+  // for radii up to half the cell size (at most 2x2x2 cells).
   template <typename Visit>
   void ForEachWithin(const Eigen::Vector3d& query, double radius_mm, Visit&& visit) const {
     if (entries_.empty()) return;
-    const Eigen::Vector3d scaled = query * inverse_cell_;
-    // With cells at least twice the radius, the ball touches at most the 2x2x2 block of cells
-    // nearest the query.
-    int64_t low[3];
-    for (int a = 0; a < 3; ++a) low[a] = int64_t(std::floor(scaled[a] - 0.5));
+    int64_t low[3], high[3];
+    for (int a = 0; a < 3; ++a) {
+      low[a] = int64_t(std::floor((query[a] - radius_mm) * inverse_cell_));
+      high[a] = int64_t(std::floor((query[a] + radius_mm) * inverse_cell_));
+    }
     const double r2 = radius_mm * radius_mm;
-    for (int dx = 0; dx < 2; ++dx) {
-      for (int dy = 0; dy < 2; ++dy) {
-        for (int dz = 0; dz < 2; ++dz) {
-          const uint64_t key = KeyOf({low[0] + dx, low[1] + dy, low[2] + dz});
+    for (int64_t x = low[0]; x <= high[0]; ++x) {
+      for (int64_t y = low[1]; y <= high[1]; ++y) {
+        for (int64_t z = low[2]; z <= high[2]; ++z) {
+          const uint64_t key = KeyOf({x, y, z});
           const size_t bucket = Hash(key) & mask_;
           for (uint32_t e = bucket_start_[bucket]; e < bucket_start_[bucket + 1]; ++e) {
             if (entries_[e].key != key) continue;

@@ -7,8 +7,6 @@ namespace mimic::tracking {
 namespace {
 
 constexpr size_t kShapeNeighbours = 6;
-// Pairs closer than this in the template are the ones a tracker can exchange.
-constexpr double kSwapPairMm = 25.0;
 // How much better (mm, summed over the pair) the exchanged positions must fit their neighbourhoods.
 constexpr double kSwapMarginMm = 3.0;
 constexpr int64_t kMinSwapFrames = 2;
@@ -107,7 +105,7 @@ bool StabilizedTake::SwapKeepsContinuity(size_t i, size_t j, int64_t boundary) c
   return exchange <= keep + kSwapContinuityMm;
 }
 
-int64_t StabilizedTake::RepairSwaps() {
+int64_t StabilizedTake::RepairSwaps(double max_pair_mm) {
   struct Pair {
     size_t i, j;
     int64_t run_start = -1;
@@ -117,8 +115,9 @@ int64_t StabilizedTake::RepairSwaps() {
     for (size_t j = i + 1; j < labels_; ++j) {
       if (marker_template_.markers[i].role != marker_template_.markers[j].role) continue;
       if ((marker_template_.markers[i].position_mm - marker_template_.markers[j].position_mm).norm() >
-          kSwapPairMm)
+          max_pair_mm) {
         continue;
+      }
       pairs.push_back({i, j});
     }
   }

@@ -36,11 +36,12 @@ class StabilizedTake {
   int64_t CountKind(SampleKind kind) const;
   bool EverMeasured(size_t label) const;
 
-  // Finds pairs of nearby markers whose identities were exchanged for a run of frames: the swapped
+  // Finds pairs of markers closer than `max_pair_mm` in the template (the ones a tracker with that
+  // widest gate can exchange) whose identities were exchanged for a run of frames: the swapped
   // positions fit the template's local shape (each marker against its neighbours) much better, and
   // exchanging them back opens no jump where the run begins or ends. Swaps them back and returns
   // how many runs were repaired.
-  int64_t RepairSwaps();
+  int64_t RepairSwaps(double max_pair_mm);
   // Fills gaps of up to `max_gap_frames` (also at the start and end of the take): the linear
   // interpolation of the report, plus the way the marker's visible neighbours departed from their
   // own linear interpolation over the same frames. Filled samples are marked kFilled.
