@@ -42,9 +42,11 @@ function(mimic_add_library module)
   target_link_libraries(mimic_${module} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
 endfunction()
 
-# mimic_add_test(<name> SOURCES ... DEPS ...): one GoogleTest executable per module.
+# mimic_add_test(<name> SOURCES ... DEPS ... [ONE_PROCESS]): one GoogleTest executable per module.
+# Each test runs as its own ctest test, unless ONE_PROCESS: then the binary runs once, for suites
+# whose tests share expensive fixtures built once per process (simulated takes).
 function(mimic_add_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "ONE_PROCESS" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_compile_options(${name} PRIVATE ${MIMIC_WARNING_FLAGS})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gmock GTest::gtest_main)
@@ -54,7 +56,11 @@ function(mimic_add_test name)
     MIMIC_TEST_DATA_DEFAULT="${PROJECT_SOURCE_DIR}/tests/data"
     MIMIC_SHARED_C3D_DIR_DEFAULT="${MIMIC_SHARED_C3D_DIR}"
     MIMIC_SHARED_FACE_DIR_DEFAULT="${MIMIC_SHARED_FACE_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  if(ARG_ONE_PROCESS)
+    add_test(NAME ${name} COMMAND ${name})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  endif()
 endfunction()
 
 # mimic_add_fuzzer(<name> DEPS ...): the libFuzzer target <name> from <name>.cc in the calling

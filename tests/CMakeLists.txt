@@ -36,9 +36,11 @@ if(MIMIC_VIEWER_HAS_WINDOW)
   mimic_add_test(viewer_window_test SOURCES viewer/window_test.cc DEPS mimic::viewer)
 endif()
 
+# One process: most tests read the same 30 s simulated takes, made once.
 mimic_add_test(simulation_test
   SOURCES app/simulation_test.cc app/tracking_accuracy_test.cc
-  DEPS mimic::app mimic_test_support)
+  DEPS mimic::app mimic_test_support
+  ONE_PROCESS)
 target_compile_definitions(simulation_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 
 mimic_add_test(tracking_test

@@ -29,7 +29,10 @@ class Random {
   double Uniform() { return double(engine_() >> 11) * 0x1.0p-53; }  // [0, 1)
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
   // [lo, hi], inclusive.
-  int64_t Int(int64_t lo, int64_t hi) { return lo + int64_t(engine_() % uint64_t(hi - lo + 1)); }
+  int64_t Int(int64_t lo, int64_t hi) {
+    const uint64_t span = uint64_t(hi) - uint64_t(lo) + 1;  // 0: the whole 64-bit range
+    return int64_t(uint64_t(lo) + (span == 0 ? engine_() : engine_() % span));
+  }
   bool Chance(double p) { return Uniform() < p; }
   double Normal() {  // Box-Muller; the second value is dropped so the stream stays simple
     const double u = 1.0 - Uniform(), v = Uniform();
