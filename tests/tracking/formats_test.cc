@@ -108,7 +108,12 @@ TEST(HeadCsv, ErrorsNameTheLine) {
   EXPECT_THAT(ParseHeadCsv(header + "1,0,0,0,1,0,0,0\n", "h.csv").status().message(),
               HasSubstr("h.csv: line 2: column 1 (frame): expected frame 0"));
   EXPECT_THAT(ParseHeadCsv(header + "0,0,0,0,0,0,0,0\n", "h.csv").status().message(),
-              HasSubstr("line 2: column 5 (qw): the quaternion has zero length"));
+              HasSubstr("line 2: column 5 (qw): the quaternion has zero or no finite length"));
+  // Found by the fuzzer: a component of 7e170 made the length overflow and the rotation NaN.
+  auto huge = ParseHeadCsv(header + "0,1.5,-2,3,.70e0171,0,0.7071,0\n", "h.csv");
+  ASSERT_TRUE(huge.ok()) << huge.status().ToString();
+  EXPECT_NEAR(huge->poses[0].rotation.norm(), 1.0, 1e-12);
+  EXPECT_NEAR(huge->poses[0].rotation.w(), 1.0, 1e-12);
   EXPECT_THAT(ParseHeadCsv(header + "0,0,x,0,1,0,0,0\n", "h.csv").status().message(),
               HasSubstr("column 3 (ty): not a finite number"));
   EXPECT_THAT(ParseHeadCsv("frame,tx\n", "h.csv").status().message(), HasSubstr("the header must be"));

@@ -107,8 +107,13 @@ Result<HeadTrack> ParseHeadCsv(std::string_view text, std::string_view source_na
     double v[8];
     for (size_t c = 1; c < 8; ++c) MIMIC_RETURN_IF_ERROR(lines.Number(fields[c], c, kColumns[c], &v[c]));
     Eigen::Quaterniond q(v[4], v[5], v[6], v[7]);
-    if (q.norm() < 1e-6) return lines.FieldError(4, "qw", "the quaternion has zero length");
-    track.poses.back().rotation = q.normalized();
+    // stableNorm: components near the double range must not overflow into an infinite length.
+    const double length = q.coeffs().stableNorm();
+    if (!(length > 1e-6) || !std::isfinite(length)) {
+      return lines.FieldError(4, "qw", "the quaternion has zero or no finite length");
+    }
+    q.coeffs() /= length;
+    track.poses.back().rotation = q;
     track.poses.back().translation = Eigen::Vector3d(v[1], v[2], v[3]);
   }
   return track;
