@@ -71,7 +71,8 @@ struct FrameLabeler::Impl {
   std::vector<int32_t> point_of_label, first_pass;
   std::vector<Eigen::Vector3d> predicted_reference, predicted_world;
   std::vector<Eigen::Vector3d> fit_reference, fit_observed;
-  std::vector<double> fit_weights;
+  std::vector<double> fit_weights, skin_weights;
+  std::vector<size_t> rigid_markers;
   std::vector<size_t> fit_labels;
 
   Impl(MarkerTemplate t, LabelerOptions o) : marker_template(std::move(t)), options(o) {
@@ -137,14 +138,16 @@ struct FrameLabeler::Impl {
                     options.gate_mm + options.lost_gate_growth_mm * double(state.lost[label]));
   }
 
-  std::vector<size_t> HeadMarkers() const {
+  // Into `rigid_markers` without allocating once warm: this runs every frame.
+  const std::vector<size_t>& HeadMarkers() {
     if (!head_roles.empty()) return head_roles;
-    std::vector<size_t> rigid;
+    rigid_markers.clear();
     for (size_t i = 0; i < marker_template.size(); ++i) {
       const MotionStats& m = state.motion[i];
-      if (m.count >= kRigidEvidenceFrames && m.Sigma() <= options.rigid_motion_mm) rigid.push_back(i);
+      if (m.count >= kRigidEvidenceFrames && m.Sigma() <= options.rigid_motion_mm) rigid_markers.push_back(i);
     }
-    return rigid.size() >= 3 ? rigid : std::vector<size_t>{};
+    if (rigid_markers.size() < 3) rigid_markers.clear();
+    return rigid_markers;
   }
 
   // Where a head marker sits in head coordinates: its template position when it has the head role
@@ -213,7 +216,7 @@ struct FrameLabeler::Impl {
 
   // Fits the head to the matched points; false when nothing could be fitted.
   bool FitHead(std::span<const Eigen::Vector3d> points, RigidTransform* head) {
-    const std::vector<size_t> head_markers = HeadMarkers();
+    const std::vector<size_t>& head_markers = HeadMarkers();
     fit_reference.clear();
     fit_observed.clear();
     fit_labels.clear();
@@ -307,7 +310,8 @@ struct FrameLabeler::Impl {
       prior.push_back(1.0 / (sigma * sigma + 0.1));
     }
     if (fit_labels.size() < 3) return false;
-    std::vector<double> weights = prior;
+    std::vector<double>& weights = skin_weights;
+    weights = prior;
     std::optional<RigidTransform> pose;
     for (int iteration = 0; iteration < 4; ++iteration) {
       pose = FitRigid(fit_reference, fit_observed, weights);
