@@ -48,7 +48,6 @@ struct FrameLabeler::State {
   std::vector<MotionStats> motion;
   RigidTransform head, previous_head;
   bool have_previous_head = false;
-  bool acquired = false;
 };
 
 struct FrameLabeler::Impl {
@@ -453,7 +452,6 @@ Status FrameLabeler::Acquire(std::span<const Eigen::Vector3d> points) {
   std::fill(m.state.velocity.begin(), m.state.velocity.end(), Eigen::Vector3d::Zero());
   m.state.head = head;
   m.state.have_previous_head = false;
-  m.state.acquired = true;
   if (m.head_source == HeadSource::kPredicted) m.head_source = HeadSource::kSkinFallback;
   return Status::Ok();
 }
