@@ -35,6 +35,7 @@ add_subdirectory(core)
 add_subdirectory(capture)
 add_subdirectory(tracking)
 add_subdirectory(face)
+add_subdirectory(retarget)
 add_subdirectory(viewer)
 add_subdirectory(app)
 

@@ -5,7 +5,7 @@ find_package(Threads REQUIRED)
 # What the commands share and the tests reach: the capture simulator.
 mimic_add_library(app
   SOURCES src/simulation.cc
-  PUBLIC_DEPS mimic::tracking mimic::face mimic::core)
+  PUBLIC_DEPS mimic::retarget mimic::tracking mimic::face mimic::core)
 
 add_executable(mimic
   src/main.cc

@@ -49,3 +49,10 @@ mimic_add_test(tracking_test
   DEPS mimic::tracking mimic::capture mimic_test_support)
 # White-box tests of the internal assignment, grid and registration.
 target_include_directories(tracking_test PRIVATE ${PROJECT_SOURCE_DIR}/tracking/src)
+
+# One process: the tests share simulated takes.
+mimic_add_test(retarget_test
+  SOURCES retarget/retarget_accuracy_test.cc
+  DEPS mimic::retarget mimic::app mimic_test_support
+  ONE_PROCESS)
+target_compile_definitions(retarget_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")

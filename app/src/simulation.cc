@@ -457,6 +457,31 @@ Result<MarkerLayout> ReadMarkerLayoutCsv(const std::filesystem::path& path, size
   return ParseMarkerLayoutCsv(text.str(), path.string(), vertex_count);
 }
 
+retarget::MarkerSet MarkerSetFromLayout(const face::FaceMesh& mesh,
+                                        std::string mesh_name,
+                                        const MarkerLayout& layout) {
+  retarget::MarkerSet set;
+  set.mesh = std::move(mesh_name);
+  set.mesh_vertex_count = uint32_t(mesh.rest_positions_mm.size());
+  for (const LayoutMarker& m : layout.markers) {
+    if (m.role == tracking::MarkerRole::kHead) continue;
+    for (uint32_t t = 0; t < mesh.triangles.size(); ++t) {
+      const auto& tri = mesh.triangles[t];
+      const auto corner = std::find(tri.begin(), tri.end(), m.vertex);
+      if (corner == tri.end()) continue;
+      retarget::VirtualMarker vm;
+      vm.label = m.label;
+      vm.triangle = t;
+      vm.barycentric = Eigen::Vector3f::Zero();
+      vm.barycentric[corner - tri.begin()] = 1.0f;
+      vm.offset_mm = float(m.offset_mm);
+      set.markers.push_back(std::move(vm));
+      break;
+    }
+  }
+  return set;
+}
+
 Result<FaultLevel> ParseFaultLevel(std::string_view name) {
   for (FaultLevel level : {FaultLevel::kNone, FaultLevel::kDefault, FaultLevel::kHeavy}) {
     if (name == FaultLevelName(level)) return level;

@@ -6,7 +6,7 @@
 #include <numbers>
 #include <numeric>
 
-#include "triangle_queries.h"
+#include "mimic/face/triangle_queries.h"
 
 namespace mimic::face {
 namespace {
@@ -645,7 +645,6 @@ Status FaceRig::Validate(const RigPose& pose) const {
 void FaceRig::Evaluate(const RigPose& pose, RigState* state) const {
   const auto& rest = mesh_->rest_positions_mm;
   const size_t n = muscles_.size();
-  state->positions_mm.assign(rest.begin(), rest.end());
   auto& all = state->all_muscle_delta_mm;
   all.assign(muscle_first_.back() + muscles_.back().rest_mm.size(), Eigen::Vector3f::Zero());
   state->moved.assign(n, 0);
@@ -682,31 +681,53 @@ void FaceRig::Evaluate(const RigPose& pose, RigState* state) const {
   for (uint32_t i : topological_) {
     if (state->moved[i]) state->order.push_back(i);
   }
+  if (any) {
+    EvaluateFromMuscleDeltas(pose, state);
+  } else {
+    state->positions_mm.assign(rest.begin(), rest.end());
+    ApplyNonMuscleParts(pose, state);
+  }
+}
+
+std::span<const FaceRig::SkinWeight> FaceRig::SkinWeightsOf(uint32_t vertex) const {
+  const auto row = std::find(skin_vertices_.begin(), skin_vertices_.end(), vertex);
+  if (row == skin_vertices_.end()) return {};
+  const size_t i = size_t(row - skin_vertices_.begin());
+  return {skin_weights_.data() + skin_row_offsets_[i], skin_weights_.data() + skin_row_offsets_[i + 1]};
+}
+
+void FaceRig::EvaluateFromMuscleDeltas(const RigPose& pose, RigState* state) const {
+  const auto& all = state->all_muscle_delta_mm;
+  state->positions_mm.assign(mesh_->rest_positions_mm.begin(), mesh_->rest_positions_mm.end());
+  // The skin map, over the deltas padded to four lanes, with two sums so the additions overlap.
+  auto& padded = state->padded_delta_mm;
+  padded.resize(all.size());
+  for (size_t v = 0; v < all.size(); ++v) padded[v] << all[v], 0.0f;
+  const Eigen::Vector4f* delta = padded.data();
+  const SkinWeight* weights = skin_weights_.data();
+  for (size_t i = 0; i < skin_vertices_.size(); ++i) {
+    Eigen::Vector4f d0 = Eigen::Vector4f::Zero(), d1 = Eigen::Vector4f::Zero();
+    uint32_t k = skin_row_offsets_[i];
+    const uint32_t end = skin_row_offsets_[i + 1];
+    for (; k + 1 < end; k += 2) {
+      d0 += weights[k].weight * delta[weights[k].muscle_vertex];
+      d1 += weights[k + 1].weight * delta[weights[k + 1].muscle_vertex];
+    }
+    if (k < end) d0 += weights[k].weight * delta[weights[k].muscle_vertex];
+    state->positions_mm[skin_vertices_[i]] += (d0 + d1).head<3>();
+  }
+  ApplyNonMuscleParts(pose, state);
+}
+
+void FaceRig::ApplyNonMuscleParts(const RigPose& pose, RigState* state) const {
+  const auto& rest = mesh_->rest_positions_mm;
+  const auto& all = state->all_muscle_delta_mm;
+  const size_t n = muscles_.size();
   state->muscle_delta_mm.resize(n);
   state->muscle_positions_mm.resize(n);
   for (size_t m = 0; m < n; ++m) {
     const auto begin = all.begin() + muscle_first_[m];
     state->muscle_delta_mm[m].assign(begin, begin + muscles_[m].rest_mm.size());
-  }
-
-  if (any) {
-    // The skin map, over the deltas padded to four lanes, with two sums so the additions overlap.
-    auto& padded = state->padded_delta_mm;
-    padded.resize(all.size());
-    for (size_t v = 0; v < all.size(); ++v) padded[v] << all[v], 0.0f;
-    const Eigen::Vector4f* delta = padded.data();
-    const SkinWeight* weights = skin_weights_.data();
-    for (size_t i = 0; i < skin_vertices_.size(); ++i) {
-      Eigen::Vector4f d0 = Eigen::Vector4f::Zero(), d1 = Eigen::Vector4f::Zero();
-      uint32_t k = skin_row_offsets_[i];
-      const uint32_t end = skin_row_offsets_[i + 1];
-      for (; k + 1 < end; k += 2) {
-        d0 += weights[k].weight * delta[weights[k].muscle_vertex];
-        d1 += weights[k + 1].weight * delta[weights[k + 1].muscle_vertex];
-      }
-      if (k < end) d0 += weights[k].weight * delta[weights[k].muscle_vertex];
-      state->positions_mm[skin_vertices_[i]] += (d0 + d1).head<3>();
-    }
   }
 
   // The lips press together but do not pass through each other: a contact pair that would cross

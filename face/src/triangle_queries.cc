@@ -1,4 +1,4 @@
-#include "triangle_queries.h"
+#include "mimic/face/triangle_queries.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>

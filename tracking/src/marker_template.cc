@@ -5,7 +5,7 @@
 #include <sstream>
 #include <unordered_set>
 
-#include "csv_fields.h"
+#include "mimic/core/text_file.h"
 
 namespace mimic::tracking {
 
@@ -31,24 +31,6 @@ std::vector<std::string> MarkerTemplate::Labels() const {
   labels.reserve(markers.size());
   for (const TemplateMarker& m : markers) labels.push_back(m.label);
   return labels;
-}
-
-Status WriteTextFile(const std::filesystem::path& path, std::string_view text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return IoError(path.string() + ": cannot create");
-  out.write(text.data(), std::streamsize(text.size()));
-  out.flush();
-  if (!out) return IoError(path.string() + ": write failed");
-  return Status::Ok();
-}
-
-Result<std::string> ReadTextFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFound(path.string() + ": cannot open");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return IoError(path.string() + ": read failed");
-  return text.str();
 }
 
 Result<MarkerTemplate> ParseTemplateCsv(std::string_view text, std::string_view source_name) {

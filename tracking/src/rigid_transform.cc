@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "csv_fields.h"
+#include "mimic/core/text_file.h"
 
 namespace mimic::tracking {
 

@@ -16,6 +16,7 @@
 #include "mimic/core/session.h"
 #include "mimic/core/status.h"
 #include "mimic/face/rig.h"
+#include "mimic/retarget/marker_set.h"
 #include "mimic/tracking/marker_template.h"
 #include "mimic/tracking/rigid_transform.h"
 
@@ -42,6 +43,12 @@ Result<MarkerLayout> ParseMarkerLayoutCsv(std::string_view text,
                                           std::string_view source,
                                           size_t vertex_count);
 Result<MarkerLayout> ReadMarkerLayoutCsv(const std::filesystem::path& path, size_t vertex_count);
+
+// The layout's face markers as a marker set (headband markers are not on the skin): each on a
+// triangle around its vertex, at that vertex, at its offset. `mesh_name` is recorded in the set.
+retarget::MarkerSet MarkerSetFromLayout(const face::FaceMesh& mesh,
+                                        std::string mesh_name,
+                                        const MarkerLayout& layout);
 
 // kNone: a perfect capture. kDefault: the rates of the report's takes (106 markers at 120 fps, up
 // to 910 trajectories and 200 overlap markers). kHeavy: about three times those, longer gaps, twice

@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -103,6 +104,23 @@ class FaceRig {
   Status Validate(const RigPose& pose) const;
   // Evaluates `pose` (assumed valid) into `state`.
   void Evaluate(const RigPose& pose, RigState* state) const;
+  // The skin and every part from muscle geometry the caller gives instead of activations, as
+  // retargeting from markers does: `state->all_muscle_delta_mm` holds every muscle vertex's
+  // displacement (muscle_vertex_count() of them, muscle_vertex_first() of each muscle onwards).
+  // The muscles drive the skin through the attachments; `pose` gives the jaw's opening (which
+  // carries the teeth and tongue), blinks, gaze and tongue, and its other activations are unused.
+  void EvaluateFromMuscleDeltas(const RigPose& pose, RigState* state) const;
+  // One term of the skin map: a skin vertex moves by the sum of weight x delta of muscle vertices.
+  struct SkinWeight {
+    uint32_t muscle_vertex;  // index into all muscles' vertices, end to end (muscle_vertex_first)
+    float weight;
+  };
+  // The terms that move `vertex` (seam smoothing included); empty for a vertex no muscle moves.
+  std::span<const SkinWeight> SkinWeightsOf(uint32_t vertex) const;
+  uint32_t muscle_vertex_first(uint32_t muscle) const { return muscle_first_[muscle]; }
+  uint32_t muscle_vertex_count() const {
+    return muscle_first_.back() + uint32_t(muscles_.back().rest_mm.size());
+  }
 
  private:
   struct LidVertex {
@@ -133,6 +151,10 @@ class FaceRig {
     std::vector<FieldEntry> entries;  // non-rigid source: its field, linear in its activation
     std::vector<FollowStep> steps;    // rigid source (the jaw): its propagation, run every frame
   };
+  // Lips, tongue, jaw-carried vertices, lids and eyes over the skin in `state`, and the
+  // per-muscle copies of the deltas.
+  void ApplyNonMuscleParts(const RigPose& pose, RigState* state) const;
+
   std::vector<SourceField> fields_;    // per muscle; empty for a muscle that is not driving
   std::vector<uint32_t> topological_;  // every muscle, pullers before the muscles they pull
 
@@ -147,10 +169,6 @@ class FaceRig {
   // The skin's displacement as a sparse linear map of the muscles' vertex deltas: the attachments
   // with the seam smoothing folded in, so a frame costs one pass however much smoothing the rig
   // asks for. Row i (skin_vertices_[i]) spans skin_row_offsets_[i] .. [i + 1] of the weights.
-  struct SkinWeight {
-    uint32_t muscle_vertex;  // index into all muscles' vertices, end to end (muscle_first_)
-    float weight;
-  };
   std::vector<uint32_t> muscle_first_;
   std::vector<uint32_t> skin_vertices_;
   std::vector<uint32_t> skin_row_offsets_;

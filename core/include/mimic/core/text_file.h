@@ -1,5 +1,6 @@
-// Line-and-field reading shared by the template and head-track parsers, so both report errors the
-// same way: "<source>: line L, column C (<name>): ...".
+// Small text files: whole-file reading and writing, and line-and-field reading for the CSV formats
+// (template, head track, landmark hints), so they all report errors the same way:
+// "<source>: line L, column C (<name>): ...".
 #pragma once
 
 #include <charconv>
@@ -11,7 +12,7 @@
 
 #include "mimic/core/status.h"
 
-namespace mimic::tracking {
+namespace mimic {
 
 class CsvLines {
  public:
@@ -91,4 +92,4 @@ Result<T> ParseTextFile(const std::filesystem::path& path,
   return parse(*text, path.string());
 }
 
-}  // namespace mimic::tracking
+}  // namespace mimic
