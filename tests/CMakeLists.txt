@@ -52,7 +52,14 @@ target_include_directories(tracking_test PRIVATE ${PROJECT_SOURCE_DIR}/tracking/
 
 # One process: the tests share simulated takes.
 mimic_add_test(retarget_test
-  SOURCES retarget/retarget_accuracy_test.cc
+  SOURCES retarget/retarget_test.cc retarget/retarget_accuracy_test.cc
   DEPS mimic::retarget mimic::app mimic_test_support
   ONE_PROCESS)
 target_compile_definitions(retarget_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+
+# One process: the tests share one simulated take, driven once.
+mimic_add_test(retarget_render_test
+  SOURCES app/retarget_render_test.cc
+  DEPS mimic_app_render mimic_test_support
+  ONE_PROCESS)
+target_compile_definitions(retarget_render_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")

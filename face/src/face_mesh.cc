@@ -1,7 +1,11 @@
 #include "mimic/face/face_mesh.h"
 
 #include <Eigen/Geometry>
+#include <charconv>
+#include <cstdio>
+#include <string>
 
+#include "mimic/core/text_file.h"
 #include "mimic/face/obj_mesh.h"
 
 namespace mimic::face {
@@ -71,6 +75,58 @@ Result<FaceMesh> LoadFaceMesh(const std::filesystem::path& obj,
   face.materials = std::move(mesh->materials);
   face.parts = parts;
   return face;
+}
+
+Status WriteFaceObj(const std::filesystem::path& path,
+                    const FaceMesh& mesh,
+                    std::span<const Eigen::Vector3f> positions_mm) {
+  if (positions_mm.size() != mesh.rest_positions_mm.size()) {
+    return InvalidArgument(path.string() + ": " + std::to_string(positions_mm.size()) +
+                           " positions for a mesh of " + std::to_string(mesh.rest_positions_mm.size()) +
+                           " vertices");
+  }
+  std::string text;
+  text.reserve(positions_mm.size() * 40 + mesh.uvs.size() * 24 + mesh.triangles.size() * 40);
+  char buffer[32];
+  auto number = [&](float x) {
+    const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), x, std::chars_format::fixed, 4);
+    text.append(buffer, ec == std::errc() ? end : buffer);
+  };
+  auto index = [&](uint32_t i) {
+    const auto [end, ec] = std::to_chars(buffer, buffer + sizeof(buffer), i + 1);
+    text.append(buffer, ec == std::errc() ? end : buffer);
+  };
+  text += "# mimic: one frame of the head, millimetres\n";
+  for (const Eigen::Vector3f& p : positions_mm) {
+    text += "v ";
+    number(p.x());
+    text += ' ';
+    number(p.y());
+    text += ' ';
+    number(p.z());
+    text += '\n';
+  }
+  for (const Eigen::Vector2f& uv : mesh.uvs) {
+    text += "vt ";
+    number(uv.x());
+    text += ' ';
+    number(uv.y());
+    text += '\n';
+  }
+  const bool with_uvs = mesh.triangle_uvs.size() == mesh.triangles.size() && !mesh.uvs.empty();
+  for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+    text += 'f';
+    for (int k = 0; k < 3; ++k) {
+      text += ' ';
+      index(mesh.triangles[t][size_t(k)]);
+      if (with_uvs) {
+        text += '/';
+        index(mesh.triangle_uvs[t][size_t(k)]);
+      }
+    }
+    text += '\n';
+  }
+  return WriteTextFile(path, text);
 }
 
 void ComputeVertexNormals(std::span<const Eigen::Vector3f> positions,

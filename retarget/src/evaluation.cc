@@ -37,9 +37,13 @@ std::vector<std::string> SpreadHoldout(const tracking::MarkerTemplate& marker_te
 DisplacementScorer::DisplacementScorer(const Retargeter& retargeter, std::vector<std::string> labels)
     : retargeter_(retargeter) {
   const auto& markers = retargeter.marker_template().markers;
+  const Similarity& a = retargeter.setup().face_to_capture;
   for (const std::string& label : labels) {
     for (size_t i = 0; i < markers.size(); ++i) {
-      if (markers[i].label == label) indices_.push_back(i);
+      if (markers[i].label != label || !retargeter.rest_virtual_markers_mm()[i].allFinite()) continue;
+      indices_.push_back(i);
+      captured_reference_.push_back(markers[i].position_mm);
+      driven_reference_.push_back(a.Apply(retargeter.rest_virtual_markers_mm()[i].cast<double>()));
     }
   }
 }
@@ -48,25 +52,14 @@ void DisplacementScorer::Add(std::span<const Eigen::Vector3d> capture_mm,
                              std::span<const uint8_t> valid,
                              const DrivenFrame& driven) {
   const Similarity& a = retargeter_.setup().face_to_capture;
-  auto driven_at = [&](size_t i) { return a.Apply(driven.virtual_markers_mm[i].cast<double>()); };
-  auto captured_at = [&](size_t i) { return driven.head.ApplyInverse(capture_mm[i]); };
-  auto usable = [&](size_t i) {
-    return i < valid.size() && valid[i] && capture_mm[i].allFinite() &&
-           driven.virtual_markers_mm[i].allFinite();
-  };
-  if (!have_reference_) {
-    have_reference_ = true;
-    for (size_t i : indices_) {
-      reference_valid_.push_back(usable(i) ? 1 : 0);
-      driven_reference_.push_back(usable(i) ? driven_at(i) : Eigen::Vector3d::Zero());
-      captured_reference_.push_back(usable(i) ? captured_at(i) : Eigen::Vector3d::Zero());
-    }
-  }
   for (size_t k = 0; k < indices_.size(); ++k) {
     const size_t i = indices_[k];
-    if (!reference_valid_[k] || !usable(i)) continue;
-    const Eigen::Vector3d captured = captured_at(i) - captured_reference_[k];
-    const Eigen::Vector3d moved = driven_at(i) - driven_reference_[k];
+    if (i >= valid.size() || !valid[i] || !capture_mm[i].allFinite() ||
+        !driven.virtual_markers_mm[i].allFinite()) {
+      continue;
+    }
+    const Eigen::Vector3d captured = driven.head.ApplyInverse(capture_mm[i]) - captured_reference_[k];
+    const Eigen::Vector3d moved = a.Apply(driven.virtual_markers_mm[i].cast<double>()) - driven_reference_[k];
     errors_.push_back(float((moved - captured).norm()));
     captured_sum_ += captured.norm();
   }

@@ -206,6 +206,11 @@ Result<MarkerMesh> TriangulateMarkers(std::span<const Eigen::Vector3f> points_mm
   std::nth_element(lengths.begin(), lengths.begin() + long(lengths.size() / 2), lengths.end());
   const double max_outline_edge = options.max_outline_edge_factor * lengths[lengths.size() / 2];
   std::vector<uint8_t> alive(mesh.triangles.size(), 1);
+  // A marker's last triangle stays, so every marker keeps driving the face.
+  std::vector<int> triangles_of(points_mm.size(), 0);
+  for (const auto& tri : mesh.triangles) {
+    for (uint32_t i : tri) ++triangles_of[i];
+  }
   for (bool changed = true; changed;) {
     changed = false;
     for (size_t t = 0; t < mesh.triangles.size(); ++t) {
@@ -223,8 +228,10 @@ Result<MarkerMesh> TriangulateMarkers(std::span<const Eigen::Vector3f> points_mm
                             options.min_outline_angle_deg) {
         peel = true;
       }
-      if (!peel) continue;
+      if (!peel || triangles_of[tri[0]] == 1 || triangles_of[tri[1]] == 1 || triangles_of[tri[2]] == 1)
+        continue;
       alive[t] = 0;
+      for (uint32_t i : tri) --triangles_of[i];
       ++mesh.removed_at_outline;
       for (int e = 0; e < 3; ++e) --edge_use[EdgeKey(tri[size_t(e)], tri[size_t((e + 1) % 3)])];
       changed = true;

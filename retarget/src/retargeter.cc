@@ -506,6 +506,10 @@ Result<std::unique_ptr<Retargeter>> Retargeter::Create(const face::FaceRig& rig,
   return r;
 }
 
+const std::vector<Eigen::Vector3f>& Retargeter::rest_virtual_markers_mm() const {
+  return impl_->rest_virtual;
+}
+
 Eigen::Vector3d Retargeter::ToCapture(const Eigen::Vector3f& model_mm,
                                       const tracking::RigidTransform& head) const {
   return head.Apply(setup_.face_to_capture.Apply(model_mm.cast<double>()));

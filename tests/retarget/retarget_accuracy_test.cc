@@ -6,8 +6,11 @@
 
 #include "mimic/retarget/evaluation.h"
 #include "mimic/retarget/marker_set_fit.h"
+#include "mimic/retarget/retarget_take.h"
 #include "mimic/retarget/retargeter.h"
+#include "mimic/tracking/cleaner.h"
 #include "support/ict_rig.h"
+#include "support/retarget_fixtures.h"
 #include "support/simulated_takes.h"
 
 namespace mimic::retarget {
@@ -25,29 +28,32 @@ struct Drive {
   RetargetSetup setup;
 };
 
-Drive DriveTake(const app::SimulatedCapture& take, const RetargetOptions& options, int64_t frames) {
+// Drives `take` (the template's labels, in its order) through a retargeter made with `options`.
+Drive DriveTake(const Session& take,
+                const tracking::MarkerTemplate& marker_template,
+                const RetargetOptions& options) {
   auto retargeter =
-      Retargeter::Create(testing::ShippedIctRig(), ShippedLayoutMarkerSet(), take.marker_template, options);
+      Retargeter::Create(testing::ShippedIctRig(), ShippedLayoutMarkerSet(), marker_template, options);
   EXPECT_TRUE(retargeter.ok()) << retargeter.status().ToString();
   Drive result;
   if (!retargeter.ok()) return result;
   Retargeter& r = **retargeter;
   result.setup = r.setup();
   DisplacementScorer held_out(r, options.holdout), driving(r, r.setup().driving);
-  const Session& truth = take.truth;
-  std::vector<Eigen::Vector3d> points(truth.labels.size());
-  std::vector<uint8_t> valid(truth.labels.size());
-  DrivenFrame frame;
-  for (int64_t f = 0; f < std::min(frames, truth.frame_count()); ++f) {
-    for (size_t m = 0; m < points.size(); ++m) {
-      points[m] = truth.At(f, m).position_mm;
-      valid[m] = truth.At(f, m).valid ? 1 : 0;
-    }
-    r.Drive(points, valid, &frame);
-    held_out.Add(points, valid, frame);
-    driving.Add(points, valid, frame);
-    result.held += frame.held;
-    result.filled += frame.filled_markers;
+  auto counts = RetargetTake(take,
+                             r,
+                             [&](int64_t,
+                                 std::span<const Eigen::Vector3d> captured,
+                                 std::span<const uint8_t> valid,
+                                 const DrivenFrame& frame) {
+                               held_out.Add(captured, valid, frame);
+                               driving.Add(captured, valid, frame);
+                               return Status::Ok();
+                             });
+  EXPECT_TRUE(counts.ok()) << counts.status().ToString();
+  if (counts.ok()) {
+    result.held = int(counts->held_frames);
+    result.filled = int(counts->filled_samples);
   }
   result.held_out = held_out.Errors();
   result.driving = driving.Errors();
@@ -60,17 +66,29 @@ void Print(const char* name, const DisplacementErrors& e) {
             << "\n";
 }
 
-TEST(RetargetAccuracy, HeldOutMarkersFollowTheCapture) {
-  const app::SimulatedCapture take = testing::Simulate(10.0, 1, app::FaultLevel::kNone);
+// The model's own face performing, captured with the report's faults and cleaned by mimic clean.
+TEST(RetargetAccuracy, HeldOutMarkersOfACleanedTakeFollowTheCapture) {
+  const app::SimulatedCapture take = testing::Simulate(20.0, 1, app::FaultLevel::kDefault);
+  auto cleaned = tracking::CleanSession(take.raw, take.marker_template, {});
+  ASSERT_TRUE(cleaned.ok()) << cleaned.status().ToString();
   RetargetOptions options;
   options.holdout = SpreadHoldout(take.marker_template, ShippedLayoutMarkerSet(), 0.1);
-  for (bool fit : {false, true}) {
-    options.fit_skin_to_markers = fit;
-    const Drive d = DriveTake(take, options, 1200);
-    std::cout << d.setup.ToText();
-    Print("held out", d.held_out);
-    Print("driving", d.driving);
-  }
+  ASSERT_EQ(options.holdout.size(), 10u);
+  const Drive fitted = DriveTake(cleaned->cleaned, take.marker_template, options);
+  options.fit_skin_to_markers = false;
+  const Drive projected = DriveTake(cleaned->cleaned, take.marker_template, options);
+  Print("cleaned take, held out", fitted.held_out);
+  Print("cleaned take, driving", fitted.driving);
+  Print("cleaned take, projection only, held out", projected.held_out);
+  Print("cleaned take, projection only, driving", projected.driving);
+  EXPECT_LE(fitted.held_out.median_mm, 1.0);
+  EXPECT_LE(fitted.held_out.p95_mm, 3.0);
+  EXPECT_LE(fitted.held_out.ratio, 0.2);
+  EXPECT_LE(fitted.driving.median_mm, 0.5);
+  // The skin fit is what makes the skin follow the markers; the projection alone falls short.
+  EXPECT_LT(fitted.held_out.mean_mm, projected.held_out.mean_mm);
+  EXPECT_LT(fitted.driving.p95_mm, 0.5 * projected.driving.p95_mm);
+  EXPECT_EQ(fitted.held, 0);
 }
 
 }  // namespace
@@ -98,6 +116,75 @@ TEST(MarkerSetFit, FindsTheLayoutFromTheNeutralMarkersAlone) {
   std::cout << "fit rms " << fit->rms_mm << " worst " << worst << " scale " << fit->capture_to_model.scale
             << " candidates " << fit->candidates_tried << "\n";
   EXPECT_LT(worst, 1.0);
+}
+
+}  // namespace
+}  // namespace mimic::retarget
+
+namespace mimic::retarget {
+namespace {
+
+TEST(RetargetMorph, TheModelTakesTheActorsShape) {
+  const app::SimulatedCapture take = testing::SimulateActor(0.05, 4);
+  const face::FaceRig& actor = testing::ActorRig();
+  auto created =
+      Retargeter::Create(testing::ShippedIctRig(), ShippedLayoutMarkerSet(), take.marker_template, {});
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  const Retargeter& r = **created;
+  // Where the actor's head stands in the capture: its own virtual markers onto the template.
+  std::vector<VirtualMarker> ordered;
+  for (const auto& m : take.marker_template.markers) {
+    if (const VirtualMarker* vm = ShippedLayoutMarkerSet().Find(m.label)) ordered.push_back(*vm);
+  }
+  VirtualMarkerEvaluator on_actor(actor.mesh(), ordered);
+  std::vector<Eigen::Vector3f> actor_markers(ordered.size());
+  on_actor.Evaluate(actor.mesh().rest_positions_mm, actor_markers);
+  std::vector<Eigen::Vector3d> from, to;
+  for (size_t i = 0; i < ordered.size(); ++i) {
+    from.push_back(actor_markers[i].cast<double>());
+    to.push_back(take.marker_template.markers[i].position_mm);
+  }
+  const auto actor_to_capture = FitSimilarity(from, to);
+  ASSERT_TRUE(actor_to_capture);
+  // Face vertices within 12 mm of a marker: the part of the face the markers describe.
+  const face::MeshPart& skin = *actor.mesh().FindPart("face");
+  std::vector<double> morphed, unmorphed;
+  const Similarity& a = r.setup().face_to_capture;
+  for (uint32_t v = skin.first_vertex; v < skin.first_vertex + skin.vertex_count; ++v) {
+    const Eigen::Vector3f& p = actor.mesh().rest_positions_mm[v];
+    bool near = false;
+    for (const auto& m : actor_markers) near |= (m - p).norm() < 12.0f;
+    if (!near) continue;
+    const Eigen::Vector3d truth = actor_to_capture->Apply(p.cast<double>());
+    morphed.push_back((a.Apply(r.mesh().rest_positions_mm[v].cast<double>()) - truth).norm());
+    unmorphed.push_back(
+        (a.Apply(testing::ShippedIctRig().mesh().rest_positions_mm[v].cast<double>()) - truth).norm());
+  }
+  auto quantile = [](std::vector<double> x, double q) {
+    std::sort(x.begin(), x.end());
+    return x[size_t(q * double(x.size() - 1))];
+  };
+  std::cout << "morph over " << morphed.size() << " face vertices near markers: median "
+            << quantile(morphed, 0.5) << " p95 " << quantile(morphed, 0.95) << " max "
+            << quantile(morphed, 1.0) << " mm; unmorphed median " << quantile(unmorphed, 0.5) << " p95 "
+            << quantile(unmorphed, 0.95) << " mm; scale " << a.scale << "\n";
+  EXPECT_LT(quantile(morphed, 0.5), 0.5);
+  EXPECT_LT(quantile(morphed, 0.95), 1.5);
+  EXPECT_LT(quantile(morphed, 0.95), 0.3 * quantile(unmorphed, 0.95));
+  EXPECT_LT(r.setup().morph_rms_mm, 0.5);
+}
+
+TEST(RetargetAccuracy, AnotherActorsHeldOutMarkersFollowTheCapture) {
+  const app::SimulatedCapture take = testing::SimulateActor(20.0, 5);
+  RetargetOptions options;
+  options.holdout = SpreadHoldout(take.marker_template, ShippedLayoutMarkerSet(), 0.1);
+  const Drive d = DriveTake(take.truth, take.marker_template, options);
+  Print("actor held out", d.held_out);
+  Print("actor driving", d.driving);
+  EXPECT_LE(d.held_out.median_mm, 1.0);
+  EXPECT_LE(d.held_out.p95_mm, 3.0);
+  EXPECT_LE(d.held_out.ratio, 0.2);
+  EXPECT_LE(d.driving.p95_mm, 0.5);
 }
 
 }  // namespace

@@ -48,6 +48,12 @@ Result<FaceMesh> LoadFaceMesh(const std::filesystem::path& obj,
                               const std::vector<MeshPart>& parts,
                               float unit_to_mm);
 
+// Writes the mesh as Wavefront OBJ with `positions_mm` (one per vertex, in its order) for its
+// vertices, its texture coordinates and triangles: a frame of an animation for other tools.
+Status WriteFaceObj(const std::filesystem::path& path,
+                    const FaceMesh& mesh,
+                    std::span<const Eigen::Vector3f> positions_mm);
+
 // Area-weighted vertex normals, unit length (zero for vertices no triangle uses). `normals` is
 // resized; reusing it across frames avoids allocation.
 void ComputeVertexNormals(std::span<const Eigen::Vector3f> positions,

@@ -26,8 +26,9 @@ struct DisplacementErrors {
 };
 
 // Per frame and marker: |(p_driven(f) - p_driven(ref)) - (p_captured(f) - p_captured(ref))|, both
-// with the head's motion removed (the capture's coordinates at the reference pose), where ref is
-// the first frame added.
+// with the head's motion removed (the capture's coordinates at the reference pose). The reference
+// is the neutral the retargeter was made from: the template's positions for the captured markers,
+// the virtual markers on the morphed neutral face for the driven ones.
 class DisplacementScorer {
  public:
   DisplacementScorer(const Retargeter& retargeter, std::vector<std::string> labels);
@@ -41,9 +42,7 @@ class DisplacementScorer {
  private:
   const Retargeter& retargeter_;
   std::vector<size_t> indices_;
-  bool have_reference_ = false;
   std::vector<Eigen::Vector3d> driven_reference_, captured_reference_;
-  std::vector<uint8_t> reference_valid_;
   std::vector<float> errors_;
   double captured_sum_ = 0.0;
 };

@@ -88,6 +88,8 @@ class Retargeter {
   const tracking::MarkerTemplate& marker_template() const { return template_; }
   // The neutral markers in the model frame (template order), the morph's target.
   const std::vector<Eigen::Vector3f>& neutral_markers_mm() const { return neutral_mm_; }
+  // The virtual markers on the morphed face at rest, model frame (template order; NaN where none).
+  const std::vector<Eigen::Vector3f>& rest_virtual_markers_mm() const;
 
   // Drives one frame from the template's markers in capture coordinates (template order; `valid`
   // 0 where a marker has no data). Never produces NaN: missing and non-finite data degrade as

@@ -1,0 +1,91 @@
+// Retargeting cost per frame, single core: Retargeter::Drive for the shipped layout (99 face and 7
+// head markers) on the full 26,719-vertex head (head pose, fill, the projection onto the muscles,
+// the skin fit, jaw and blinks, the rig's skin map and its other parts, the virtual markers), side
+// by side with copying the head's vertex buffer once (the memory-bound floor of touching every
+// vertex). Also the one-off set-up (marker mesh, morph, rig rebuild) and the marker set fit.
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+
+#include "mimic/retarget/marker_set_fit.h"
+#include "mimic/retarget/retargeter.h"
+#include "support/retarget_fixtures.h"
+
+namespace mimic::retarget {
+namespace {
+
+const app::SimulatedCapture& Take() {
+  static const auto* take = new app::SimulatedCapture(testing::SimulateActor(10.0, 7));
+  return *take;
+}
+
+void BM_RetargetFrame(benchmark::State& state) {
+  const app::SimulatedCapture& take = Take();
+  auto created = Retargeter::Create(
+      testing::ShippedIctRig(), testing::ShippedLayoutMarkerSet(), take.marker_template, {});
+  if (!created.ok()) {
+    state.SkipWithError(created.status().ToString().c_str());
+    return;
+  }
+  Retargeter& r = **created;
+  const Session& truth = take.truth;
+  const size_t n = truth.marker_count();
+  std::vector<std::vector<Eigen::Vector3d>> frames(size_t(truth.frame_count()),
+                                                   std::vector<Eigen::Vector3d>(n));
+  for (int64_t f = 0; f < truth.frame_count(); ++f) {
+    for (size_t m = 0; m < n; ++m) frames[size_t(f)][m] = truth.At(f, m).position_mm;
+  }
+  const std::vector<uint8_t> valid(n, 1);
+  DrivenFrame driven;
+  std::vector<double> micros;
+  size_t f = 0;
+  for (auto _ : state) {
+    const auto start = std::chrono::steady_clock::now();
+    r.Drive(frames[f], valid, &driven);
+    benchmark::DoNotOptimize(driven.state.positions_mm.data());
+    micros.push_back(
+        std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count());
+    f = (f + 1) % frames.size();
+  }
+  std::sort(micros.begin(), micros.end());
+  state.counters["p50_us"] = micros[micros.size() / 2];
+  state.counters["p99_us"] = micros[micros.size() * 99 / 100];
+  state.counters["vertices"] = double(driven.state.positions_mm.size());
+}
+BENCHMARK(BM_RetargetFrame)->Unit(benchmark::kMicrosecond);
+
+// The floor: one pass over the head's vertices, read and written.
+void BM_CopyHeadVertexBuffer(benchmark::State& state) {
+  const auto& rest = testing::ShippedIctRig().mesh().rest_positions_mm;
+  std::vector<Eigen::Vector3f> out(rest.size());
+  for (auto _ : state) {
+    std::copy(rest.begin(), rest.end(), out.begin());
+    benchmark::DoNotOptimize(out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetBytesProcessed(int64_t(state.iterations()) * int64_t(rest.size() * sizeof(Eigen::Vector3f)));
+}
+BENCHMARK(BM_CopyHeadVertexBuffer)->Unit(benchmark::kMicrosecond);
+
+void BM_RetargetSetUp(benchmark::State& state) {
+  const app::SimulatedCapture& take = Take();
+  for (auto _ : state) {
+    auto created = Retargeter::Create(
+        testing::ShippedIctRig(), testing::ShippedLayoutMarkerSet(), take.marker_template, {});
+    benchmark::DoNotOptimize(created.ok());
+  }
+}
+BENCHMARK(BM_RetargetSetUp)->Unit(benchmark::kMillisecond);
+
+void BM_MarkerSetFit(benchmark::State& state) {
+  const app::SimulatedCapture& take = Take();
+  for (auto _ : state) {
+    auto fit = FitMarkerSet(testing::ShippedIctRig().mesh(), take.marker_template, {}, {});
+    benchmark::DoNotOptimize(fit.ok());
+  }
+}
+BENCHMARK(BM_MarkerSetFit)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace mimic::retarget
