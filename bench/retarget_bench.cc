@@ -55,19 +55,6 @@ void BM_RetargetFrame(benchmark::State& state) {
 }
 BENCHMARK(BM_RetargetFrame)->Unit(benchmark::kMicrosecond);
 
-// The floor: one pass over the head's vertices, read and written.
-void BM_CopyHeadVertexBuffer(benchmark::State& state) {
-  const auto& rest = testing::ShippedIctRig().mesh().rest_positions_mm;
-  std::vector<Eigen::Vector3f> out(rest.size());
-  for (auto _ : state) {
-    std::copy(rest.begin(), rest.end(), out.begin());
-    benchmark::DoNotOptimize(out.data());
-    benchmark::ClobberMemory();
-  }
-  state.SetBytesProcessed(int64_t(state.iterations()) * int64_t(rest.size() * sizeof(Eigen::Vector3f)));
-}
-BENCHMARK(BM_CopyHeadVertexBuffer)->Unit(benchmark::kMicrosecond);
-
 void BM_RetargetSetUp(benchmark::State& state) {
   const app::SimulatedCapture& take = Take();
   for (auto _ : state) {
