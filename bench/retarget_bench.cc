@@ -1,8 +1,8 @@
 // Retargeting cost per frame, single core: Retargeter::Drive for the shipped layout (99 face and 7
 // head markers) on the full 26,719-vertex head (head pose, fill, the projection onto the muscles,
-// the skin fit, jaw and blinks, the rig's skin map and its other parts, the virtual markers), side
-// by side with copying the head's vertex buffer once (the memory-bound floor of touching every
-// vertex). Also the one-off set-up (marker mesh, morph, rig rebuild) and the marker set fit.
+// the skin fit, jaw and blinks, the rig's skin map and its other parts, the virtual markers);
+// face_bench's BM_CopyHeadVertexBuffer, in the same run, is the floor of touching every vertex
+// once. Also the one-off set-up (marker mesh, morph, rig rebuild) and the marker set fit.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
