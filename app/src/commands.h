@@ -25,6 +25,8 @@ void AddSimulateCommand(CLI::App& cli, int* exit_code);
 void AddCleanCommand(CLI::App& cli, int* exit_code);
 void AddScoreCommand(CLI::App& cli, int* exit_code);
 void AddTemplateCommand(CLI::App& cli, int* exit_code);
+void AddRetargetCommand(CLI::App& cli, int* exit_code);
+void AddMarkerSetCommand(CLI::App& cli, int* exit_code);
 
 // A command's failure: prints "<command>: <status>" to stderr and sets the exit code to 1.
 inline auto FailureReporter(std::string command, int* exit_code) {

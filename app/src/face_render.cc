@@ -90,6 +90,20 @@ Status ApplyMuscleSettings(const std::string& settings,
   return Status::Ok();
 }
 
+Eigen::AlignedBox3f FaceFramingBox(const face::FaceMesh& mesh) {
+  const face::MeshPart* skin = mesh.FindPart("face");
+  const auto& rest = mesh.rest_positions_mm;
+  Eigen::AlignedBox3f box;
+  if (skin != nullptr) {
+    for (uint32_t v = skin->first_vertex; v < skin->first_vertex + skin->vertex_count; ++v) {
+      if (rest[v].z() > 55.0f && rest[v].y() < 100.0f) box.extend(rest[v]);
+    }
+  }
+  if (box.isEmpty()) box = viewer::BoundsOf(rest);
+  box.extend(box.min() - Eigen::Vector3f(0.0f, 12.0f, 0.0f));
+  return box;
+}
+
 Result<std::unique_ptr<FaceImageRenderer>> FaceImageRenderer::Create(const face::FaceRig& rig,
                                                                      viewer::View view,
                                                                      int width,
@@ -102,19 +116,7 @@ Result<std::unique_ptr<FaceImageRenderer>> FaceImageRenderer::Create(const face:
   auto renderer = viewer::FaceRenderer::Create(rig.mesh());
   if (!renderer.ok()) return renderer.status();
   out->renderer_ = std::move(renderer.value());
-  // Frame the front of the face at rest (ahead of the ears, below the hairline), with room for an open
-  // jaw, so the muscles' work fills the picture.
-  const face::MeshPart* skin = rig.mesh().FindPart("face");
-  const auto& rest = rig.mesh().rest_positions_mm;
-  Eigen::AlignedBox3f box;
-  if (skin != nullptr) {
-    for (uint32_t v = skin->first_vertex; v < skin->first_vertex + skin->vertex_count; ++v) {
-      if (rest[v].z() > 55.0f && rest[v].y() < 100.0f) box.extend(rest[v]);
-    }
-  }
-  if (box.isEmpty()) box = viewer::BoundsOf(rest);
-  box.extend(box.min() - Eigen::Vector3f(0.0f, 12.0f, 0.0f));
-  auto camera = viewer::Camera::Framing(box, view, float(width) / float(height));
+  auto camera = viewer::Camera::Framing(FaceFramingBox(rig.mesh()), view, float(width) / float(height));
   if (!camera.ok()) return camera.status();
   out->camera_ = camera.value();
   return out;

@@ -2,6 +2,7 @@
 // renderer with a camera fixed on the face, and parsing of "name=value,..." muscle settings.
 #pragma once
 
+#include <Eigen/Geometry>
 #include <memory>
 #include <string>
 #include <utility>
@@ -41,6 +42,10 @@ Status ApplyMuscleSettings(const std::string& settings,
                            const face::FaceRig& rig,
                            bool bulge,
                            face::RigPose* pose);
+
+// The front of the face at rest (ahead of the ears, below the hairline), with room for an open jaw:
+// what the face renderers frame so the muscles' work fills the picture.
+Eigen::AlignedBox3f FaceFramingBox(const face::FaceMesh& mesh);
 
 // Renders rig states offscreen from one camera framed on the neutral face, so frames of an
 // animation line up.

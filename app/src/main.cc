@@ -22,6 +22,8 @@ int main(int argc, char** argv) {
   mimic::app::AddCleanCommand(cli, &exit_code);
   mimic::app::AddScoreCommand(cli, &exit_code);
   mimic::app::AddTemplateCommand(cli, &exit_code);
+  mimic::app::AddMarkerSetCommand(cli, &exit_code);
+  mimic::app::AddRetargetCommand(cli, &exit_code);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -5,6 +5,9 @@
 #include <cmath>
 #include <numbers>
 #include <numeric>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#endif
 
 #include "mimic/face/triangle_queries.h"
 
@@ -158,6 +161,84 @@ Eigen::AlignedBox3f Bounds(const Muscle& m) {
   Eigen::AlignedBox3f box;
   for (const auto& p : m.rest_mm) box.extend(p);
   return box;
+}
+
+// The skin map over one frame's muscle deltas: per skin vertex, the sum of its packed weights times
+// the deltas (padded to four lanes), scaled by its row's scale, added to its position. The
+// frame's cost is this loop, so it also has an AVX2/FMA form, chosen at run time where the
+// processor has it (two weights per instruction); both give the same sums up to rounding.
+struct PackedSkinMap {
+  const uint32_t* packed;
+  const uint32_t* row_offsets;
+  const float* row_scales;
+  const uint32_t* vertices;
+  size_t rows;
+};
+
+float PackedWeight(uint32_t entry) { return float(int16_t(entry >> 16)); }
+
+void ApplySkinMapPortable(const PackedSkinMap& map,
+                          const Eigen::Vector4f* delta,
+                          Eigen::Vector3f* positions) {
+  for (size_t i = 0; i < map.rows; ++i) {
+    // Two sums so the additions overlap.
+    Eigen::Vector4f d0 = Eigen::Vector4f::Zero(), d1 = Eigen::Vector4f::Zero();
+    uint32_t k = map.row_offsets[i];
+    const uint32_t end = map.row_offsets[i + 1];
+    for (; k + 1 < end; k += 2) {
+      const uint32_t a = map.packed[k], b = map.packed[k + 1];
+      d0 += PackedWeight(a) * delta[a & 0xFFFFu];
+      d1 += PackedWeight(b) * delta[b & 0xFFFFu];
+    }
+    if (k < end) d0 += PackedWeight(map.packed[k]) * delta[map.packed[k] & 0xFFFFu];
+    positions[map.vertices[i]] += map.row_scales[i] * (d0 + d1).head<3>();
+  }
+}
+
+#if defined(__x86_64__)
+__attribute__((target("avx2,fma"))) inline __m256 TwoDeltas(const float* d, uint32_t a, uint32_t b) {
+  return _mm256_insertf128_ps(
+      _mm256_castps128_ps256(_mm_loadu_ps(d + 4 * (a & 0xFFFFu))), _mm_loadu_ps(d + 4 * (b & 0xFFFFu)), 1);
+}
+
+__attribute__((target("avx2,fma"))) void ApplySkinMapAvx2(const PackedSkinMap& map,
+                                                          const Eigen::Vector4f* delta,
+                                                          Eigen::Vector3f* positions) {
+  const float* d = delta->data();
+  // Which of four weights fills each lane: the first two for one register, the last two for the other.
+  const __m256i first_pair = _mm256_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1);
+  const __m256i second_pair = _mm256_setr_epi32(2, 2, 2, 2, 3, 3, 3, 3);
+  for (size_t i = 0; i < map.rows; ++i) {
+    __m256 s0 = _mm256_setzero_ps(), s1 = _mm256_setzero_ps();
+    uint32_t k = map.row_offsets[i];
+    const uint32_t end = map.row_offsets[i + 1];
+    for (; k + 3 < end; k += 4) {
+      const uint32_t* e = map.packed + k;
+      // Four weights at once: the high halves, sign-extended, as floats.
+      const __m128i entries = _mm_loadu_si128(reinterpret_cast<const __m128i*>(e));
+      const __m256 weights = _mm256_castps128_ps256(_mm_cvtepi32_ps(_mm_srai_epi32(entries, 16)));
+      s0 = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(weights, first_pair), TwoDeltas(d, e[0], e[1]), s0);
+      s1 = _mm256_fmadd_ps(_mm256_permutevar8x32_ps(weights, second_pair), TwoDeltas(d, e[2], e[3]), s1);
+    }
+    const __m256 s = _mm256_add_ps(s0, s1);
+    __m128 sum = _mm_add_ps(_mm256_castps256_ps128(s), _mm256_extractf128_ps(s, 1));
+    for (; k < end; ++k) {
+      sum = _mm_fmadd_ps(
+          _mm_set1_ps(PackedWeight(map.packed[k])), _mm_loadu_ps(d + 4 * (map.packed[k] & 0xFFFFu)), sum);
+    }
+    alignas(16) float out[4];
+    _mm_store_ps(out, _mm_mul_ps(sum, _mm_set1_ps(map.row_scales[i])));
+    positions[map.vertices[i]] += Eigen::Vector3f(out[0], out[1], out[2]);
+  }
+}
+#endif
+
+void ApplySkinMap(const PackedSkinMap& map, const Eigen::Vector4f* delta, Eigen::Vector3f* positions) {
+#if defined(__x86_64__)
+  static const bool avx2 = __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+  if (avx2) return ApplySkinMapAvx2(map, delta, positions);
+#endif
+  ApplySkinMapPortable(map, delta, positions);
 }
 
 }  // namespace
@@ -399,10 +480,24 @@ Result<FaceRig> FaceRig::Build(const FaceMesh& mesh, const RigDefinition& defini
       }
       std::swap(rows, next);
     }
+    if (total > 0xFFFFu) {
+      return InvalidArgument("rig: " + std::to_string(total) +
+                             " muscle vertices; the skin map indexes at most 65535");
+    }
     rig.skin_row_offsets_.push_back(0);
     for (const auto& row : rows) {
       rig.skin_weights_.insert(rig.skin_weights_.end(), row.begin(), row.end());
       rig.skin_row_offsets_.push_back(uint32_t(rig.skin_weights_.size()));
+      // The packed copy the frame runs on: half the bytes to stream, each weight a 16-bit fraction
+      // of the row's largest (an error under 1/65534 of it per weight).
+      float largest = 0.0f;
+      for (const SkinWeight& w : row) largest = std::max(largest, std::abs(w.weight));
+      const float scale = largest > 0.0f ? largest / 32767.0f : 1.0f;
+      rig.skin_row_scales_.push_back(scale);
+      for (const SkinWeight& w : row) {
+        const auto q = int16_t(std::lround(w.weight / scale));
+        rig.packed_skin_weights_.push_back(uint32_t(w.muscle_vertex) | (uint32_t(uint16_t(q)) << 16));
+      }
     }
   }
 
@@ -699,23 +794,17 @@ std::span<const FaceRig::SkinWeight> FaceRig::SkinWeightsOf(uint32_t vertex) con
 void FaceRig::EvaluateFromMuscleDeltas(const RigPose& pose, RigState* state) const {
   const auto& all = state->all_muscle_delta_mm;
   state->positions_mm.assign(mesh_->rest_positions_mm.begin(), mesh_->rest_positions_mm.end());
-  // The skin map, over the deltas padded to four lanes, with two sums so the additions overlap.
+  // The skin map, over the deltas padded to four lanes.
   auto& padded = state->padded_delta_mm;
   padded.resize(all.size());
   for (size_t v = 0; v < all.size(); ++v) padded[v] << all[v], 0.0f;
   const Eigen::Vector4f* delta = padded.data();
-  const SkinWeight* weights = skin_weights_.data();
-  for (size_t i = 0; i < skin_vertices_.size(); ++i) {
-    Eigen::Vector4f d0 = Eigen::Vector4f::Zero(), d1 = Eigen::Vector4f::Zero();
-    uint32_t k = skin_row_offsets_[i];
-    const uint32_t end = skin_row_offsets_[i + 1];
-    for (; k + 1 < end; k += 2) {
-      d0 += weights[k].weight * delta[weights[k].muscle_vertex];
-      d1 += weights[k + 1].weight * delta[weights[k + 1].muscle_vertex];
-    }
-    if (k < end) d0 += weights[k].weight * delta[weights[k].muscle_vertex];
-    state->positions_mm[skin_vertices_[i]] += (d0 + d1).head<3>();
-  }
+  const PackedSkinMap map{packed_skin_weights_.data(),
+                          skin_row_offsets_.data(),
+                          skin_row_scales_.data(),
+                          skin_vertices_.data(),
+                          skin_vertices_.size()};
+  ApplySkinMap(map, delta, state->positions_mm.data());
   ApplyNonMuscleParts(pose, state);
 }
 

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -519,6 +520,34 @@ TEST(BadRigMesh, MissingFile) {
   auto definition = ReadRigDefinition("/nonexistent/rig.json");
   ASSERT_FALSE(definition.ok());
   EXPECT_EQ(definition.status().message(), "/nonexistent/rig.json: cannot open the rig file");
+}
+
+// Given muscle deltas, the skin moves by its map's full-precision weights: the packed weights the
+// frame runs on (and the vector kernel where the processor has one) agree with them.
+TEST(FaceRig, MuscleDeltasMoveTheSkinByItsMap) {
+  const FaceRig& rig = ShippedIctRig();
+  RigState state;
+  state.all_muscle_delta_mm.resize(rig.muscle_vertex_count());
+  for (size_t v = 0; v < state.all_muscle_delta_mm.size(); ++v) {
+    const float t = float(v);
+    state.all_muscle_delta_mm[v] =
+        Eigen::Vector3f(std::sin(0.37f * t), std::cos(0.21f * t), std::sin(0.11f * t + 1.0f));
+  }
+  rig.EvaluateFromMuscleDeltas(rig.NeutralPose(), &state);
+  std::vector<uint8_t> in_contact(rig.mesh().rest_positions_mm.size(), 0);
+  for (const auto& pair : rig.lip_contacts()) in_contact[pair[0]] = in_contact[pair[1]] = 1;
+  size_t checked = 0;
+  float worst = 0.0f;
+  for (uint32_t v = 0; v < rig.mesh().rest_positions_mm.size(); ++v) {
+    const auto row = rig.SkinWeightsOf(v);
+    if (row.empty() || in_contact[v]) continue;
+    Eigen::Vector3f expected = Eigen::Vector3f::Zero();
+    for (const auto& w : row) expected += w.weight * state.all_muscle_delta_mm[w.muscle_vertex];
+    worst = std::max(worst, (state.positions_mm[v] - rig.mesh().rest_positions_mm[v] - expected).norm());
+    ++checked;
+  }
+  EXPECT_GT(checked, 10000u);
+  EXPECT_LT(worst, 2e-3f);
 }
 
 }  // namespace

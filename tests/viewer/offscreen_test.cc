@@ -19,6 +19,11 @@ bool IsBackground(const uint8_t* p) {
 
 bool IsYellowish(const uint8_t* p) { return p[0] > 150 && p[1] > 110 && p[2] + 70 < p[1]; }
 
+bool IsCyan(const uint8_t* p) { return p[2] > p[0] + 60 && p[1] > p[0] + 60; }
+
+// Skin is never bluer than green: magenta is the captured dots'.
+bool IsMagenta(const uint8_t* p) { return p[0] > p[1] + 60 && p[2] > p[1] + 40; }
+
 std::string Rgb(const uint8_t* p) {
   return "(" + std::to_string(p[0]) + ", " + std::to_string(p[1]) + ", " + std::to_string(p[2]) + ")";
 }
@@ -156,6 +161,36 @@ class IctHeadRenderTest : public OffscreenTest {
 
   FaceFrame RestFrame() const { return {.positions_mm = mesh_.rest_positions_mm, .normals = normals_}; }
 
+  // Marker-like points on the face that front view sees: the nose tip, then a cheek vertex on
+  // the subject's right and one on the left.
+  std::vector<Eigen::Vector3f> FrontMarkers() const {
+    const face::MeshPart& face_part = *mesh_.FindPart("face");
+    uint32_t nose = face_part.first_vertex;
+    for (uint32_t v = face_part.first_vertex; v < face_part.first_vertex + face_part.vertex_count; ++v) {
+      if (mesh_.rest_positions_mm[v].z() > mesh_.rest_positions_mm[nose].z()) nose = v;
+    }
+    const Eigen::Vector3f tip = mesh_.rest_positions_mm[nose];
+    std::vector<Eigen::Vector3f> markers = {tip};
+    for (const float side : {-1.0f, 1.0f}) {
+      // The face vertex nearest a point 45 mm out from the nose, towards each cheek.
+      const Eigen::Vector3f target = tip + Eigen::Vector3f(side * 45.0f, 0.0f, -30.0f);
+      uint32_t best = face_part.first_vertex;
+      for (uint32_t v = face_part.first_vertex; v < face_part.first_vertex + face_part.vertex_count; ++v) {
+        if ((mesh_.rest_positions_mm[v] - target).squaredNorm() <
+            (mesh_.rest_positions_mm[best] - target).squaredNorm()) {
+          best = v;
+        }
+      }
+      markers.push_back(mesh_.rest_positions_mm[best]);
+    }
+    return markers;
+  }
+
+  const uint8_t* PixelAt(const Image& image, const Eigen::Vector3f& point_mm) const {
+    const Eigen::Vector2f px = camera_.ProjectToPixel(point_mm, kWidth, kHeight);
+    return image.Pixel(int(px.x()), int(px.y()));
+  }
+
   const face::FaceMesh& mesh_ = mimic::testing::ShippedIctHead();
   std::vector<Eigen::Vector3f> normals_;
   std::unique_ptr<FaceRenderer> renderer_;
@@ -178,34 +213,38 @@ TEST_F(IctHeadRenderTest, FrontViewCoversTheCentreAndIsSymmetric) {
 }
 
 TEST_F(IctHeadRenderTest, MarkersShowWhereTheyProject) {
-  // Marker-like points on the face: the nose tip and two cheek vertices, which front view sees.
-  const face::MeshPart& face_part = *mesh_.FindPart("face");
-  uint32_t nose = face_part.first_vertex;
-  for (uint32_t v = face_part.first_vertex; v < face_part.first_vertex + face_part.vertex_count; ++v) {
-    if (mesh_.rest_positions_mm[v].z() > mesh_.rest_positions_mm[nose].z()) nose = v;
-  }
-  const Eigen::Vector3f tip = mesh_.rest_positions_mm[nose];
-  std::vector<Eigen::Vector3f> markers = {tip};
-  for (const float side : {-1.0f, 1.0f}) {
-    // The face vertex nearest a point 45 mm out from the nose, towards each cheek.
-    const Eigen::Vector3f target = tip + Eigen::Vector3f(side * 45.0f, 0.0f, -30.0f);
-    uint32_t best = face_part.first_vertex;
-    for (uint32_t v = face_part.first_vertex; v < face_part.first_vertex + face_part.vertex_count; ++v) {
-      if ((mesh_.rest_positions_mm[v] - target).squaredNorm() <
-          (mesh_.rest_positions_mm[best] - target).squaredNorm()) {
-        best = v;
-      }
-    }
-    markers.push_back(mesh_.rest_positions_mm[best]);
-  }
+  const std::vector<Eigen::Vector3f> markers = FrontMarkers();
   FaceFrame frame = RestFrame();
   frame.markers_mm = markers;
   const Image image = Draw(frame, View::kFront);
   Dump(image, "ict-markers");
   for (const auto& m : markers) {
-    const Eigen::Vector2f px = camera_.ProjectToPixel(m, kWidth, kHeight);
-    const uint8_t* p = image.Pixel(int(px.x()), int(px.y()));
-    EXPECT_GT(int(p[2]), int(p[0]) + 60) << "cyan dot at " << px.transpose() << ": " << Rgb(p);
+    const uint8_t* p = PixelAt(image, m);
+    EXPECT_TRUE(IsCyan(p)) << "cyan dot at " << m.transpose() << ": " << Rgb(p);
+  }
+}
+
+TEST_F(IctHeadRenderTest, CapturedMarkersAreMagentaAndUnderTheMarkers) {
+  const std::vector<Eigen::Vector3f> captured = FrontMarkers();
+  FaceFrame frame = RestFrame();
+  frame.captured_markers_mm = captured;
+  frame.markers_mm = std::span(captured).first(1);  // a marker right on the nose tip's captured one
+  const Image image = Draw(frame, View::kFront);
+  Dump(image, "ict-captured-markers");
+  EXPECT_TRUE(IsCyan(PixelAt(image, captured[0]))) << Rgb(PixelAt(image, captured[0]));
+  for (const auto& m : std::span(captured).subspan(1)) {
+    const uint8_t* p = PixelAt(image, m);
+    EXPECT_TRUE(IsMagenta(p)) << "magenta dot at " << m.transpose() << ": " << Rgb(p);
+  }
+}
+
+TEST_F(IctHeadRenderTest, WithoutPositionsOnlyTheDotsAreDrawn) {
+  const std::vector<Eigen::Vector3f> captured = FrontMarkers();
+  const FaceFrame frame{.captured_markers_mm = std::span(captured).first(1)};
+  const Image image = Draw(frame, View::kFront);
+  EXPECT_TRUE(IsMagenta(PixelAt(image, captured[0]))) << Rgb(PixelAt(image, captured[0]));
+  for (const auto& m : std::span(captured).subspan(1)) {
+    EXPECT_TRUE(IsBackground(PixelAt(image, m))) << "no cheek: " << Rgb(PixelAt(image, m));
   }
 }
 

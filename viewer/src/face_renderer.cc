@@ -179,25 +179,33 @@ layout(location = 0) in vec3 position_mm;
 uniform mat4 view_from_face;
 uniform mat4 clip_from_view;
 uniform float pixels_per_mm_at_1mm;  // projection scale: a length L at depth d covers L * this / d px
-const float kRadiusMm = 2.5;
+uniform float radius_mm;
 const float kLiftMm = 4.0;  // markers stand off the skin; also keeps them from z-fighting it
 void main() {
   vec4 p = view_from_face * vec4(position_mm, 1.0);
   p.xyz += normalize(-p.xyz) * kLiftMm;
   gl_Position = clip_from_view * p;
-  gl_PointSize = max(3.0, 2.0 * kRadiusMm * pixels_per_mm_at_1mm / max(-p.z, 1.0));
+  gl_PointSize = max(3.0, 2.0 * radius_mm * pixels_per_mm_at_1mm / max(-p.z, 1.0));
 }
 )";
 
 constexpr const char* kMarkerFragmentShader = R"(#version 330 core
+uniform vec3 dot_colour;
 out vec4 colour;
 void main() {
   vec2 d = gl_PointCoord * 2.0 - 1.0;
   float r2 = dot(d, d);
   if (r2 > 1.0) discard;
-  colour = vec4(vec3(0.25, 0.95, 1.0) * (0.65 + 0.35 * sqrt(1.0 - r2)), 1.0);
+  colour = vec4(dot_colour * (0.65 + 0.35 * sqrt(1.0 - r2)), 1.0);
 }
 )";
+
+struct DotLook {
+  std::array<float, 3> colour;
+  float radius_mm;
+};
+constexpr DotLook kMarkerDot = {{0.25f, 0.95f, 1.0f}, 2.5f};
+constexpr DotLook kCapturedDot = {{1.0f, 0.25f, 0.85f}, 3.5f};
 
 // One triangle covering the viewport, from gl_VertexID alone.
 constexpr const char* kBackgroundVertexShader = R"(#version 330 core
@@ -317,6 +325,8 @@ struct FaceRenderer::Gl {
   GLint marker_view_from_face = -1;
   GLint marker_clip_from_view = -1;
   GLint pixels_per_mm = -1;
+  GLint dot_colour = -1;
+  GLint dot_radius_mm = -1;
 
   GLuint background_program = 0;
 
@@ -418,6 +428,15 @@ struct FaceRenderer::Gl {
     glDisable(GL_BLEND);
     glUniform1i(flat_normals, 0);
   }
+
+  // With the marker program bound.
+  void DrawDots(std::span<const Eigen::Vector3f> points_mm, const DotLook& look) {
+    if (points_mm.empty()) return;
+    marker_positions.Upload(GL_ARRAY_BUFFER, points_mm.data(), points_mm.size_bytes());
+    glUniform3fv(dot_colour, 1, look.colour.data());
+    glUniform1f(dot_radius_mm, look.radius_mm);
+    glDrawArrays(GL_POINTS, 0, GLsizei(points_mm.size()));
+  }
 };
 
 FaceRenderer::FaceRenderer(std::unique_ptr<Gl> gl) : gl_(std::move(gl)) {}
@@ -488,6 +507,8 @@ Result<std::unique_ptr<FaceRenderer>> FaceRenderer::Create(const face::FaceMesh&
   gl->marker_view_from_face = glGetUniformLocation(gl->marker_program, "view_from_face");
   gl->marker_clip_from_view = glGetUniformLocation(gl->marker_program, "clip_from_view");
   gl->pixels_per_mm = glGetUniformLocation(gl->marker_program, "pixels_per_mm_at_1mm");
+  gl->dot_colour = glGetUniformLocation(gl->marker_program, "dot_colour");
+  gl->dot_radius_mm = glGetUniformLocation(gl->marker_program, "radius_mm");
 
   GLuint buffers[7];
   glGenBuffers(7, buffers);
@@ -544,8 +565,11 @@ Result<std::unique_ptr<FaceRenderer>> FaceRenderer::Create(const face::FaceMesh&
 
 void FaceRenderer::Draw(const FaceFrame& frame, const Camera& camera, int width, int height) {
   Gl& gl = *gl_;
+  const bool head = !frame.positions_mm.empty();
   const size_t bytes = size_t(gl.vertex_count) * sizeof(Eigen::Vector3f);
-  assert(frame.positions_mm.size() == gl.vertex_count && frame.normals.size() == gl.vertex_count);
+  assert(head ? frame.positions_mm.size() == gl.vertex_count && frame.normals.size() == gl.vertex_count
+              : frame.normals.empty());
+  const bool dots = !frame.markers_mm.empty() || !frame.captured_markers_mm.empty();
 
   glViewport(0, 0, width, height);
   glDisable(GL_CULL_FACE);
@@ -561,42 +585,49 @@ void FaceRenderer::Draw(const FaceFrame& frame, const Camera& camera, int width,
   glEnable(GL_DEPTH_TEST);
   glDepthFunc(GL_LESS);
 
-  glBindVertexArray(gl.mesh_vao);
-  gl.positions.Upload(GL_ARRAY_BUFFER, frame.positions_mm.data(), bytes);
-  gl.normals.Upload(GL_ARRAY_BUFFER, frame.normals.data(), bytes);
   glUseProgram(gl.mesh_program);
   glUniformMatrix4fv(gl.mesh_view_from_face, 1, GL_FALSE, camera.view_from_face().data());
   glUniformMatrix4fv(gl.mesh_clip_from_view, 1, GL_FALSE, camera.clip_from_view().data());
   glUniform1i(gl.flat_normals, 0);
-  gl.DrawRanges(IsOpaque, true);
-  // See-through parts over the opaque ones, leaving depth as the opaque parts laid it.
-  glEnable(GL_BLEND);
-  glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ZERO, GL_ONE);
-  glDepthMask(GL_FALSE);
-  gl.DrawRanges(IsBlended, true);
-  glDepthMask(GL_TRUE);
-  glDisable(GL_BLEND);
+  if (head) {
+    glBindVertexArray(gl.mesh_vao);
+    gl.positions.Upload(GL_ARRAY_BUFFER, frame.positions_mm.data(), bytes);
+    gl.normals.Upload(GL_ARRAY_BUFFER, frame.normals.data(), bytes);
+    gl.DrawRanges(IsOpaque, true);
+    // See-through parts over the opaque ones, leaving depth as the opaque parts laid it.
+    glEnable(GL_BLEND);
+    glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ZERO, GL_ONE);
+    glDepthMask(GL_FALSE);
+    gl.DrawRanges(IsBlended, true);
+    glDepthMask(GL_TRUE);
+    glDisable(GL_BLEND);
+  }
 
   if (!frame.muscles.empty()) {
     gl.DrawMuscles(frame);
-    if (!frame.markers_mm.empty()) {
+    if (dots) {
       // Markers are hidden by the skin only, not by the muscles: lay the skin's depth again.
       glClear(GL_DEPTH_BUFFER_BIT);
-      glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
-      gl.DrawRanges(IsOpaque, false);
-      glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+      if (head) {
+        glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+        gl.DrawRanges(IsOpaque, false);
+        glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+      }
     }
   }
 
-  if (!frame.markers_mm.empty()) {
+  if (dots) {
     glBindVertexArray(gl.marker_vao);
-    gl.marker_positions.Upload(GL_ARRAY_BUFFER, frame.markers_mm.data(), frame.markers_mm.size_bytes());
     glUseProgram(gl.marker_program);
     glUniformMatrix4fv(gl.marker_view_from_face, 1, GL_FALSE, camera.view_from_face().data());
     glUniformMatrix4fv(gl.marker_clip_from_view, 1, GL_FALSE, camera.clip_from_view().data());
     glUniform1f(gl.pixels_per_mm, camera.clip_from_view()(1, 1) * float(height) * 0.5f);
     glEnable(GL_PROGRAM_POINT_SIZE);
-    glDrawArrays(GL_POINTS, 0, GLsizei(frame.markers_mm.size()));
+    // Captured dots leave depth alone, so the markers' dots cover them wherever the two meet.
+    glDepthMask(GL_FALSE);
+    gl.DrawDots(frame.captured_markers_mm, kCapturedDot);
+    glDepthMask(GL_TRUE);
+    gl.DrawDots(frame.markers_mm, kMarkerDot);
   }
   glBindVertexArray(0);
 }

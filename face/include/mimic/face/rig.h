@@ -173,6 +173,10 @@ class FaceRig {
   std::vector<uint32_t> skin_vertices_;
   std::vector<uint32_t> skin_row_offsets_;
   std::vector<SkinWeight> skin_weights_;
+  // The same weights packed for the frame: muscle vertex in the low 16 bits, the weight as a
+  // signed 16-bit multiple of its row's scale in the high.
+  std::vector<uint32_t> packed_skin_weights_;
+  std::vector<float> skin_row_scales_;
   std::vector<uint32_t> tongue_vertices_;
   std::vector<TongueWeights> tongue_weights_;
   Eigen::Vector3f tongue_forward_ = Eigen::Vector3f::UnitZ();

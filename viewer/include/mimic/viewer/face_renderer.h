@@ -24,10 +24,14 @@ struct OverlayMesh {
 
 // One frame's state; the spans must stay valid for the Draw call only.
 struct FaceFrame {
-  std::span<const Eigen::Vector3f> positions_mm{};  // the whole head, in the FaceMesh's vertex order
-  std::span<const Eigen::Vector3f> normals{};       // one a vertex (face::ComputeVertexNormals)
-  std::vector<OverlayMesh> muscles{};               // shown through the skin
-  std::span<const Eigen::Vector3f> markers_mm{};    // dots, hidden only by the skin itself
+  // The whole head, in the FaceMesh's vertex order; empty draws no head, only overlays and dots.
+  std::span<const Eigen::Vector3f> positions_mm{};
+  std::span<const Eigen::Vector3f> normals{};     // one a vertex (face::ComputeVertexNormals)
+  std::vector<OverlayMesh> muscles{};             // shown through the skin
+  std::span<const Eigen::Vector3f> markers_mm{};  // cyan dots, hidden only by the skin itself
+  // Magenta dots, a little larger and under the cyan ones, so captured markers can be told from
+  // virtual markers on the skin and a virtual marker on its captured one shows as a ringed dot.
+  std::span<const Eigen::Vector3f> captured_markers_mm{};
 };
 
 // Owns the GL objects for one FaceMesh's topology: made with a current GL 3.3 core context and
@@ -48,7 +52,8 @@ class FaceRenderer {
   FaceRenderer& operator=(const FaceRenderer&) = delete;
 
   // Clears a width x height viewport of the bound framebuffer to the background and draws the
-  // frame. `frame.positions_mm` and `frame.normals` must hold exactly the mesh's vertex count.
+  // frame. `frame.positions_mm` and `frame.normals` must hold exactly the mesh's vertex count, or
+  // both be empty.
   void Draw(const FaceFrame& frame, const Camera& camera, int width, int height);
 
  private:
