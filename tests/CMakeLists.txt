@@ -53,7 +53,7 @@ target_include_directories(tracking_test PRIVATE ${PROJECT_SOURCE_DIR}/tracking/
 # One process: the tests share simulated takes.
 mimic_add_test(retarget_test
   SOURCES retarget/retarget_test.cc retarget/retarget_accuracy_test.cc
-  DEPS mimic::retarget mimic::app mimic_test_support
+  DEPS mimic::retarget mimic::app mimic::capture mimic_test_support
   ONE_PROCESS)
 target_compile_definitions(retarget_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 

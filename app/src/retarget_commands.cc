@@ -61,6 +61,7 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
   static retarget::RetargetOptions options;
   static bool no_morph = false, no_skin_fit = false;
   static int video_fps = 30;
+  static double holdout_share = 0.0;
   static std::string video_size = "1280x480";
   cmd->add_option("take", take_path, "Cleaned, labeled C3D (mimic clean)")->required();
   cmd->add_option(
@@ -71,6 +72,9 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
   cmd->add_option("--out", out_dir, "Folder for summary.txt, stats.json, frames.csv and figure.png")
       ->required();
   cmd->add_option("--holdout", holdout, "Labels kept from driving the face, to measure it: L1,L2,...");
+  cmd->add_option(
+         "--holdout-share", holdout_share, "Or hold out this share of the face markers, spread over the face")
+      ->check(CLI::Range(0.0, 0.5));
   cmd->add_option(
       "--markers-out", markers_out, "C3D of every label's virtual marker on the driven skin (capture frame)");
   cmd->add_option(
@@ -102,6 +106,11 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
     if (!take.ok()) return fail(take.status());
     for (const auto& w : take->info.warnings) std::cerr << "mimic retarget: warning: " << w << "\n";
     options.holdout = SplitLabels(holdout);
+    if (holdout_share > 0.0) {
+      if (!options.holdout.empty())
+        return fail(InvalidArgument("--holdout and --holdout-share exclude each other"));
+      options.holdout = retarget::SpreadHoldout(*marker_template, *marker_set, holdout_share);
+    }
     options.morph = !no_morph;
     options.fit_skin_to_markers = !no_skin_fit;
     auto created = retarget::Retargeter::Create(*face->rig, *marker_set, *marker_template, options);

@@ -8,10 +8,12 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "mimic/capture/c3d_reader.h"
+#include "mimic/face/obj_mesh.h"
 #include "mimic/viewer/image.h"
 #include "support/temp_dir.h"
 #include "support/test_data.h"
@@ -396,4 +398,106 @@ TEST(MimicTrackingCli, SimulateRefusesBadArguments) {
   run = Mimic({"simulate", "--out", (dir / "a").string(), "--faults", "bogus"});
   EXPECT_NE(run.exit_code, 0);
   EXPECT_NE(run.output.find("bogus"), std::string::npos) << run.output;
+}
+
+TEST(MimicRetargetCli, RetargetsACleanedTakeWithEveryOutput) {
+  mimic::testing::TempDir dir;
+  const std::string sim = (dir / "sim").string();
+  ASSERT_EQ(Mimic({"simulate", "--out", sim, "--seconds", "1", "--faults", "none", "--seed", "6"}).exit_code,
+            0);
+  const std::string out = (dir / "out").string(), driven = (dir / "driven.c3d").string();
+  const std::string objs = (dir / "obj").string(), frames = (dir / "frames").string();
+  const CliRun run = Mimic({"retarget",
+                            sim + "/truth.c3d",
+                            "--template",
+                            sim + "/template.csv",
+                            "--out",
+                            out,
+                            "--holdout",
+                            "CheekL6,JawR3",
+                            "--markers-out",
+                            driven,
+                            "--obj-dir",
+                            objs,
+                            "--video",
+                            frames,
+                            "--video-fps",
+                            "10",
+                            "--video-size",
+                            "320x120"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("held-out markers: median"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("lid markers (blinks): LidUpperL"), std::string::npos) << run.output;
+  for (const char* file : {"summary.txt", "stats.json", "frames.csv", "figure.png"}) {
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(out) / file)) << file;
+  }
+  std::ifstream stats_file(std::filesystem::path(out) / "stats.json");
+  const auto stats = nlohmann::json::parse(stats_file);
+  EXPECT_EQ(stats["frames"], 120);
+  EXPECT_EQ(stats["held_out"].size(), 2u);
+  EXPECT_LT(stats["held_out_errors"]["p95_mm"].get<double>(), 3.0);
+  // Every label of the template, held-out ones included, on the driven skin.
+  auto take = mimic::capture::ReadC3d(driven);
+  ASSERT_TRUE(take.ok()) << take.status().ToString();
+  EXPECT_EQ(take->session.marker_count(), 106u);
+  EXPECT_EQ(take->session.frame_count(), 120);
+  size_t valid = 0;
+  for (int64_t f = 0; f < take->session.frame_count(); ++f) {
+    for (const auto& p : take->session.Frame(f)) valid += p.valid ? 1 : 0;
+  }
+  EXPECT_EQ(valid, 106u * 120u);
+  EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(objs) / "frame_00000.obj"));
+  EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(objs) / "frame_00119.obj"));
+  auto obj = mimic::face::ReadObj(std::filesystem::path(objs) / "frame_00119.obj");
+  ASSERT_TRUE(obj.ok()) << obj.status().ToString();
+  EXPECT_EQ(obj->positions.size(), 26719u);
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(frames), std::filesystem::directory_iterator()),
+            10);
+}
+
+TEST(MimicRetargetCli, MarkerSetFitAndLayout) {
+  mimic::testing::TempDir dir;
+  const std::string sim = (dir / "sim").string();
+  ASSERT_EQ(Mimic({"simulate", "--out", sim, "--seconds", "0.1", "--faults", "none"}).exit_code, 0);
+  const std::string fitted = (dir / "fitted.json").string(), layout = (dir / "layout.json").string();
+  CliRun run = Mimic({"markerset", "fit", "--template", sim + "/template.csv", "--out", fitted});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("fitted 99 markers"), std::string::npos) << run.output;
+  run = Mimic({"markerset",
+               "layout",
+               "--layout",
+               std::string(MIMIC_ASSET_DIR) + "/face/ict/markers.csv",
+               "--out",
+               layout});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  // The shipped marker set is the shipped layout's.
+  std::ifstream a(layout), b(std::string(MIMIC_ASSET_DIR) + "/face/ict/markerset.json");
+  std::stringstream made, shipped;
+  made << a.rdbuf();
+  shipped << b.rdbuf();
+  EXPECT_EQ(made.str(), shipped.str());
+  {
+    std::ofstream hints(dir / "hints.csv");
+    hints << "label,vertex\nNoseTip,4857\nChin,964\nForeheadMid,1643\nNotAMarker,1\n";
+  }
+  run = Mimic({"markerset",
+               "fit",
+               "--template",
+               sim + "/template.csv",
+               "--out",
+               fitted,
+               "--hints",
+               (dir / "hints.csv").string()});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("NotAMarker is not a face marker"), std::string::npos) << run.output;
+  run = Mimic({"retarget",
+               sim + "/truth.c3d",
+               "--template",
+               sim + "/template.csv",
+               "--out",
+               (dir / "o").string(),
+               "--holdout",
+               "Nope"});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("holdout: label Nope is not in the template"), std::string::npos) << run.output;
 }

@@ -4,6 +4,7 @@
 
 #include <iostream>
 
+#include "mimic/capture/c3d_reader.h"
 #include "mimic/retarget/evaluation.h"
 #include "mimic/retarget/marker_set_fit.h"
 #include "mimic/retarget/retarget_take.h"
@@ -185,6 +186,65 @@ TEST(RetargetAccuracy, AnotherActorsHeldOutMarkersFollowTheCapture) {
   EXPECT_LE(d.held_out.p95_mm, 3.0);
   EXPECT_LE(d.held_out.ratio, 0.2);
   EXPECT_LE(d.driving.p95_mm, 0.5);
+}
+
+}  // namespace
+}  // namespace mimic::retarget
+
+namespace mimic::retarget {
+namespace {
+
+// A real facial capture (NaturalPoint, 31 face markers of another layout, 100 Hz): a marker set
+// fitted without hints, the face driven with a tenth of the markers held out. root-1..4 are the
+// rigid head set; root-5 and root-6 move against them by 1-2 mm (rms) and are taken as face markers.
+TEST(RetargetRealCapture, FacialSingHeldOutMarkersFollowTheCapture) {
+  auto take = capture::ReadC3d(std::filesystem::path(MIMIC_ASSET_DIR) / "takes" / "facial-sing.c3d");
+  ASSERT_TRUE(take.ok()) << take.status().ToString();
+  auto made = tracking::MakeTemplateFromFrame(take->session, 0);
+  ASSERT_TRUE(made.ok()) << made.status().ToString();
+  tracking::MarkerTemplate marker_template = made->marker_template;
+  for (auto& m : marker_template.markers) {
+    const bool head =
+        m.label == "root-1" || m.label == "root-2" || m.label == "root-3" || m.label == "root-4";
+    m.role = head ? tracking::MarkerRole::kHead : tracking::MarkerRole::kFace;
+  }
+  auto fit = FitMarkerSet(testing::ShippedIctRig().mesh(), marker_template, {}, {});
+  ASSERT_TRUE(fit.ok()) << fit.status().ToString();
+  std::cout << "Facial-Sing marker set: " << fit->marker_set.markers.size() << " markers, rms " << fit->rms_mm
+            << " mm off the skin, scale " << fit->capture_to_model.scale << "\n";
+  EXPECT_LT(fit->rms_mm, 5.0);
+  RetargetOptions options;
+  options.holdout = SpreadHoldout(marker_template, fit->marker_set, 0.1);
+  auto drive = [&](bool skin_fit) {
+    options.fit_skin_to_markers = skin_fit;
+    auto r = Retargeter::Create(testing::ShippedIctRig(), fit->marker_set, marker_template, options);
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    DisplacementScorer held_out(**r, options.holdout), driving(**r, (*r)->setup().driving);
+    auto counts = RetargetTake(take->session,
+                               **r,
+                               [&](int64_t,
+                                   std::span<const Eigen::Vector3d> captured,
+                                   std::span<const uint8_t> valid,
+                                   const DrivenFrame& frame) {
+                                 held_out.Add(captured, valid, frame);
+                                 driving.Add(captured, valid, frame);
+                                 return Status::Ok();
+                               });
+    EXPECT_TRUE(counts.ok() && counts->held_frames == 0);
+    EXPECT_LT((*r)->setup().morph_rms_mm, 1.0);
+    return std::pair(held_out.Errors(), driving.Errors());
+  };
+  const auto [held_out, driving] = drive(true);
+  const auto [projected_held_out, projected_driving] = drive(false);
+  Print("Facial-Sing held out", held_out);
+  Print("Facial-Sing driving", driving);
+  Print("Facial-Sing projection only, held out", projected_held_out);
+  Print("Facial-Sing projection only, driving", projected_driving);
+  EXPECT_EQ(options.holdout.size(), 3u);
+  EXPECT_LT(held_out.median_mm, 2.0);
+  EXPECT_LT(held_out.p95_mm, 6.0);
+  EXPECT_LT(held_out.mean_mm, projected_held_out.mean_mm);
+  EXPECT_LT(driving.median_mm, 0.5);
 }
 
 }  // namespace
