@@ -50,12 +50,19 @@ mimic_add_test(tracking_test
 # White-box tests of the internal assignment, grid and registration.
 target_include_directories(tracking_test PRIVATE ${PROJECT_SOURCE_DIR}/tracking/src)
 
-# One process: the tests share simulated takes.
+# One process each: the tests share simulated takes. The accuracy suite drives whole takes (about
+# 20 s normally); CI runs it in the plain build only, the sanitizers see the same code through
+# retarget_test.
 mimic_add_test(retarget_test
-  SOURCES retarget/retarget_test.cc retarget/retarget_accuracy_test.cc
-  DEPS mimic::retarget mimic::app mimic::capture mimic_test_support
+  SOURCES retarget/retarget_test.cc
+  DEPS mimic::retarget mimic::app mimic_test_support
   ONE_PROCESS)
 target_compile_definitions(retarget_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+mimic_add_test(retarget_accuracy_test
+  SOURCES retarget/retarget_accuracy_test.cc
+  DEPS mimic::retarget mimic::app mimic::capture mimic_test_support
+  ONE_PROCESS)
+target_compile_definitions(retarget_accuracy_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 
 # One process: the tests share one simulated take, driven once.
 mimic_add_test(retarget_render_test

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "support/ict_rig.h"
+#include "support/retarget_fixtures.h"
 #include "support/simulated_takes.h"
 
 namespace mimic::app {
@@ -76,10 +77,10 @@ class RetargetRenderTest : public ::testing::Test {
 
   static void SetUpTestSuite() {
     const SimulatedCapture take = mimic::testing::Simulate(2.0, 3, FaultLevel::kNone);
-    marker_set_ = new retarget::MarkerSet(MarkerSetFromLayout(
-        mimic::testing::ShippedIctRig().mesh(), "generic_neutral_mesh.obj", mimic::testing::ShippedLayout()));
-    auto retargeter = retarget::Retargeter::Create(
-        mimic::testing::ShippedIctRig(), *marker_set_, take.marker_template, retarget::RetargetOptions{});
+    auto retargeter = retarget::Retargeter::Create(mimic::testing::ShippedIctRig(),
+                                                   mimic::testing::ShippedLayoutMarkerSet(),
+                                                   take.marker_template,
+                                                   retarget::RetargetOptions{});
     ASSERT_TRUE(retargeter.ok()) << retargeter.status().ToString();
     retargeter_ = retargeter->release();
     const auto& markers = retargeter_->marker_template().markers;
@@ -113,7 +114,6 @@ class RetargetRenderTest : public ::testing::Test {
     if (retargeter_ == nullptr) GTEST_FAIL() << "no retargeter";
   }
 
-  static inline retarget::MarkerSet* marker_set_ = nullptr;
   static inline retarget::Retargeter* retargeter_ = nullptr;
   static inline Driven* neutral_ = nullptr;
   static inline Driven* moved_ = nullptr;

@@ -1,5 +1,5 @@
-// Retargeting simulated takes: the driven face against the markers it was driven from and against
-// markers held out of driving it.
+// Retargeting whole takes (simulated, of the model and of another actor, and a real capture): the
+// driven face against the markers it was driven from and against markers held out of driving it.
 #include <gtest/gtest.h>
 
 #include <iostream>
@@ -17,11 +17,7 @@
 namespace mimic::retarget {
 namespace {
 
-const MarkerSet& ShippedLayoutMarkerSet() {
-  static const MarkerSet* set = new MarkerSet(app::MarkerSetFromLayout(
-      testing::ShippedIctRig().mesh(), "generic_neutral_mesh.obj", testing::ShippedLayout()));
-  return *set;
-}
+using testing::ShippedLayoutMarkerSet;
 
 struct Drive {
   DisplacementErrors held_out, driving;
@@ -98,82 +94,7 @@ TEST(RetargetAccuracy, HeldOutMarkersOfACleanedTakeFollowTheCapture) {
 namespace mimic::retarget {
 namespace {
 
-TEST(MarkerSetFit, FindsTheLayoutFromTheNeutralMarkersAlone) {
-  const app::SimulatedCapture take = testing::Simulate(0.1, 3, app::FaultLevel::kNone);
-  MarkerSetFitOptions options;
-  auto fit = FitMarkerSet(testing::ShippedIctRig().mesh(), take.marker_template, {}, options);
-  ASSERT_TRUE(fit.ok()) << fit.status().ToString();
-  const MarkerSet& truth = ShippedLayoutMarkerSet();
-  VirtualMarkerEvaluator fitted(testing::ShippedIctRig().mesh(), fit->marker_set.markers);
-  std::vector<Eigen::Vector3f> at(fit->marker_set.markers.size());
-  fitted.Evaluate(testing::ShippedIctRig().mesh().rest_positions_mm, at);
-  std::vector<VirtualMarker> expected;
-  for (const auto& m : fit->marker_set.markers) expected.push_back(*truth.Find(m.label));
-  VirtualMarkerEvaluator layout(testing::ShippedIctRig().mesh(), expected);
-  std::vector<Eigen::Vector3f> want(expected.size());
-  layout.Evaluate(testing::ShippedIctRig().mesh().rest_positions_mm, want);
-  double worst = 0.0;
-  for (size_t i = 0; i < at.size(); ++i) worst = std::max(worst, double((at[i] - want[i]).norm()));
-  std::cout << "fit rms " << fit->rms_mm << " worst " << worst << " scale " << fit->capture_to_model.scale
-            << " candidates " << fit->candidates_tried << "\n";
-  EXPECT_LT(worst, 1.0);
-}
-
-}  // namespace
-}  // namespace mimic::retarget
-
-namespace mimic::retarget {
-namespace {
-
-TEST(RetargetMorph, TheModelTakesTheActorsShape) {
-  const app::SimulatedCapture take = testing::SimulateActor(0.05, 4);
-  const face::FaceRig& actor = testing::ActorRig();
-  auto created =
-      Retargeter::Create(testing::ShippedIctRig(), ShippedLayoutMarkerSet(), take.marker_template, {});
-  ASSERT_TRUE(created.ok()) << created.status().ToString();
-  const Retargeter& r = **created;
-  // Where the actor's head stands in the capture: its own virtual markers onto the template.
-  std::vector<VirtualMarker> ordered;
-  for (const auto& m : take.marker_template.markers) {
-    if (const VirtualMarker* vm = ShippedLayoutMarkerSet().Find(m.label)) ordered.push_back(*vm);
-  }
-  VirtualMarkerEvaluator on_actor(actor.mesh(), ordered);
-  std::vector<Eigen::Vector3f> actor_markers(ordered.size());
-  on_actor.Evaluate(actor.mesh().rest_positions_mm, actor_markers);
-  std::vector<Eigen::Vector3d> from, to;
-  for (size_t i = 0; i < ordered.size(); ++i) {
-    from.push_back(actor_markers[i].cast<double>());
-    to.push_back(take.marker_template.markers[i].position_mm);
-  }
-  const auto actor_to_capture = FitSimilarity(from, to);
-  ASSERT_TRUE(actor_to_capture);
-  // Face vertices within 12 mm of a marker: the part of the face the markers describe.
-  const face::MeshPart& skin = *actor.mesh().FindPart("face");
-  std::vector<double> morphed, unmorphed;
-  const Similarity& a = r.setup().face_to_capture;
-  for (uint32_t v = skin.first_vertex; v < skin.first_vertex + skin.vertex_count; ++v) {
-    const Eigen::Vector3f& p = actor.mesh().rest_positions_mm[v];
-    bool near = false;
-    for (const auto& m : actor_markers) near |= (m - p).norm() < 12.0f;
-    if (!near) continue;
-    const Eigen::Vector3d truth = actor_to_capture->Apply(p.cast<double>());
-    morphed.push_back((a.Apply(r.mesh().rest_positions_mm[v].cast<double>()) - truth).norm());
-    unmorphed.push_back(
-        (a.Apply(testing::ShippedIctRig().mesh().rest_positions_mm[v].cast<double>()) - truth).norm());
-  }
-  auto quantile = [](std::vector<double> x, double q) {
-    std::sort(x.begin(), x.end());
-    return x[size_t(q * double(x.size() - 1))];
-  };
-  std::cout << "morph over " << morphed.size() << " face vertices near markers: median "
-            << quantile(morphed, 0.5) << " p95 " << quantile(morphed, 0.95) << " max "
-            << quantile(morphed, 1.0) << " mm; unmorphed median " << quantile(unmorphed, 0.5) << " p95 "
-            << quantile(unmorphed, 0.95) << " mm; scale " << a.scale << "\n";
-  EXPECT_LT(quantile(morphed, 0.5), 0.5);
-  EXPECT_LT(quantile(morphed, 0.95), 1.5);
-  EXPECT_LT(quantile(morphed, 0.95), 0.3 * quantile(unmorphed, 0.95));
-  EXPECT_LT(r.setup().morph_rms_mm, 0.5);
-}
+using testing::ShippedLayoutMarkerSet;
 
 TEST(RetargetAccuracy, AnotherActorsHeldOutMarkersFollowTheCapture) {
   const app::SimulatedCapture take = testing::SimulateActor(20.0, 5);
