@@ -21,6 +21,9 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 // A marker whose skin point a full blink moves further than this is a lid marker: it measures the
 // blink and does not drive the muscles.
 constexpr float kLidMotionMm = 1.0f;
+// Per frame, what is left of a marker's fill error once it is seen again (0.8: a tenth after ten
+// frames), so a marker coming back from a gap does not pop.
+constexpr float kReentryDecay = 0.8f;
 
 struct SparseRow {
   std::vector<uint32_t> index;
@@ -186,6 +189,9 @@ struct Retargeter::Impl {
   std::vector<Eigen::Vector3f> displacement;  // per template marker, model frame
   std::vector<uint8_t> have;
   std::vector<Eigen::Vector3f> local_offset;  // per marker: last displacement minus its neighbours' mean
+  std::vector<Eigen::Vector3f> displacement_before;  // per marker, the previous frame's
+  std::vector<Eigen::Vector3f> reentry;  // per marker: what its fill was off by when it came back, fading
+  std::vector<uint8_t> filled;           // per marker: filled last frame
   std::vector<Eigen::Vector3f> virtual_scratch;
   std::vector<Eigen::Vector3d> head_observed, head_used;
   Eigen::MatrixXf residual, correction;
@@ -502,6 +508,9 @@ Result<std::unique_ptr<Retargeter>> Retargeter::Create(const face::FaceRig& rig,
   im.displacement.assign(n, Eigen::Vector3f::Zero());
   im.have.assign(n, 0);
   im.local_offset.assign(n, Eigen::Vector3f::Zero());
+  im.displacement_before.assign(n, Eigen::Vector3f::Zero());
+  im.reentry.assign(n, Eigen::Vector3f::Zero());
+  im.filled.assign(n, 0);
   im.pose = trig.NeutralPose();
   return r;
 }
@@ -553,6 +562,7 @@ void Retargeter::Drive(std::span<const Eigen::Vector3d> capture_mm,
   const Similarity& a = setup_.face_to_capture;
   auto take = [&](uint32_t i) {
     im.have[i] = usable(i);
+    im.displacement_before[i] = im.displacement[i];
     if (!im.have[i]) return false;
     const Eigen::Vector3d stabilized = im.last_head.ApplyInverse(capture_mm[i]);
     im.displacement[i] =
@@ -580,11 +590,17 @@ void Retargeter::Drive(std::span<const Eigen::Vector3d> capture_mm,
       }
       if (count > 0) mean /= float(count);
       if (im.have[i]) {
+        // Back after a gap: the fill's last guess eases into the measurement over a few frames.
+        if (im.filled[i]) im.reentry[i] = im.displacement_before[i] - im.displacement[i];
+        im.filled[i] = 0;
+        im.displacement[i] += im.reentry[i];
+        im.reentry[i] *= kReentryDecay;
         if (count > 0) im.local_offset[i] = im.displacement[i] - mean;
         continue;
       }
       ++out->filled_markers;
       if (count > 0) im.displacement[i] = mean + im.local_offset[i];
+      im.filled[i] = 1;
     }
     for (const auto& tri : setup_.marker_mesh.triangles) {
       const Eigen::Vector3f r0 = neutral_mm_[tri[0]], r1 = neutral_mm_[tri[1]], r2 = neutral_mm_[tri[2]];

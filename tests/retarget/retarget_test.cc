@@ -213,6 +213,45 @@ bool AllFinite(const DrivenFrame& frame) {
   return frame.head.translation.allFinite() && frame.head.rotation.coeffs().allFinite();
 }
 
+// A marker lost for a while is filled from its neighbours: its skin point neither jumps when it
+// goes nor when it comes back, and stays near where the full data puts it.
+TEST(RetargeterDrive, AMissingMarkerDoesNotPop) {
+  const app::SimulatedCapture take = testing::Simulate(4.0, 5, app::FaultLevel::kNone);
+  const auto labels = take.marker_template.Labels();
+  const size_t lost = size_t(std::find(labels.begin(), labels.end(), "LipCornerL") - labels.begin());
+  ASSERT_LT(lost, labels.size());
+  auto full =
+      Retargeter::Create(ShippedIctRig(), testing::ShippedLayoutMarkerSet(), take.marker_template, {});
+  auto gappy =
+      Retargeter::Create(ShippedIctRig(), testing::ShippedLayoutMarkerSet(), take.marker_template, {});
+  ASSERT_TRUE(full.ok() && gappy.ok());
+  const size_t n = labels.size();
+  std::vector<Eigen::Vector3d> points(n);
+  std::vector<uint8_t> valid(n, 1);
+  DrivenFrame with, without;
+  float worst_offset = 0.0f, worst_step = 0.0f, worst_full_step = 0.0f;
+  Eigen::Vector3f last_with = Eigen::Vector3f::Zero(), last_without = Eigen::Vector3f::Zero();
+  for (int64_t f = 0; f < take.truth.frame_count(); ++f) {
+    for (size_t m = 0; m < n; ++m) points[m] = take.truth.At(f, m).position_mm;
+    valid[lost] = 1;
+    (*full)->Drive(points, valid, &with);
+    valid[lost] = (f >= 300 && f < 340) ? 0 : 1;
+    (*gappy)->Drive(points, valid, &without);
+    const Eigen::Vector3f a = with.virtual_markers_mm[lost], b = without.virtual_markers_mm[lost];
+    worst_offset = std::max(worst_offset, (a - b).norm());
+    if (f > 0) {
+      worst_full_step = std::max(worst_full_step, (a - last_with).norm());
+      worst_step = std::max(worst_step, (b - last_without).norm());
+    }
+    last_with = a;
+    last_without = b;
+  }
+  std::cout << "lost LipCornerL for 40 frames: off the full drive by up to " << worst_offset
+            << " mm; largest step " << worst_step << " mm (full data " << worst_full_step << " mm)\n";
+  EXPECT_LT(worst_offset, 3.0f);
+  EXPECT_LT(worst_step, worst_full_step + 0.5f);
+}
+
 TEST(RetargeterDrive, BadFramesDegradeAndNeverGiveNaN) {
   const app::SimulatedCapture take = testing::Simulate(0.5, 2, app::FaultLevel::kNone);
   auto created =
