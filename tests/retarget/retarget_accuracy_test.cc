@@ -25,12 +25,12 @@ struct Drive {
   RetargetSetup setup;
 };
 
-// Drives `take` (the template's labels, in its order) through a retargeter made with `options`.
+// Drives `take` through a retargeter made from `marker_set`, `marker_template` and `options`.
 Drive DriveTake(const Session& take,
+                const MarkerSet& marker_set,
                 const tracking::MarkerTemplate& marker_template,
                 const RetargetOptions& options) {
-  auto retargeter =
-      Retargeter::Create(testing::ShippedIctRig(), ShippedLayoutMarkerSet(), marker_template, options);
+  auto retargeter = Retargeter::Create(testing::ShippedIctRig(), marker_set, marker_template, options);
   EXPECT_TRUE(retargeter.ok()) << retargeter.status().ToString();
   Drive result;
   if (!retargeter.ok()) return result;
@@ -71,9 +71,10 @@ TEST(RetargetAccuracy, HeldOutMarkersOfACleanedTakeFollowTheCapture) {
   RetargetOptions options;
   options.holdout = SpreadHoldout(take.marker_template, ShippedLayoutMarkerSet(), 0.1);
   ASSERT_EQ(options.holdout.size(), 10u);
-  const Drive fitted = DriveTake(cleaned->cleaned, take.marker_template, options);
+  const Drive fitted = DriveTake(cleaned->cleaned, ShippedLayoutMarkerSet(), take.marker_template, options);
   options.fit_skin_to_markers = false;
-  const Drive projected = DriveTake(cleaned->cleaned, take.marker_template, options);
+  const Drive projected =
+      DriveTake(cleaned->cleaned, ShippedLayoutMarkerSet(), take.marker_template, options);
   Print("cleaned take, held out", fitted.held_out);
   Print("cleaned take, driving", fitted.driving);
   Print("cleaned take, projection only, held out", projected.held_out);
@@ -88,19 +89,11 @@ TEST(RetargetAccuracy, HeldOutMarkersOfACleanedTakeFollowTheCapture) {
   EXPECT_EQ(fitted.held, 0);
 }
 
-}  // namespace
-}  // namespace mimic::retarget
-
-namespace mimic::retarget {
-namespace {
-
-using testing::ShippedLayoutMarkerSet;
-
 TEST(RetargetAccuracy, AnotherActorsHeldOutMarkersFollowTheCapture) {
   const app::SimulatedCapture take = testing::SimulateActor(20.0, 5);
   RetargetOptions options;
   options.holdout = SpreadHoldout(take.marker_template, ShippedLayoutMarkerSet(), 0.1);
-  const Drive d = DriveTake(take.truth, take.marker_template, options);
+  const Drive d = DriveTake(take.truth, ShippedLayoutMarkerSet(), take.marker_template, options);
   Print("actor held out", d.held_out);
   Print("actor driving", d.driving);
   EXPECT_LE(d.held_out.median_mm, 1.0);
@@ -108,12 +101,6 @@ TEST(RetargetAccuracy, AnotherActorsHeldOutMarkersFollowTheCapture) {
   EXPECT_LE(d.held_out.ratio, 0.2);
   EXPECT_LE(d.driving.p95_mm, 0.5);
 }
-
-}  // namespace
-}  // namespace mimic::retarget
-
-namespace mimic::retarget {
-namespace {
 
 // A real facial capture (NaturalPoint, 31 face markers of another layout, 100 Hz): a marker set
 // fitted without hints, the face driven with a tenth of the markers held out. root-1..4 are the
@@ -136,36 +123,20 @@ TEST(RetargetRealCapture, FacialSingHeldOutMarkersFollowTheCapture) {
   EXPECT_LT(fit->rms_mm, 5.0);
   RetargetOptions options;
   options.holdout = SpreadHoldout(marker_template, fit->marker_set, 0.1);
-  auto drive = [&](bool skin_fit) {
-    options.fit_skin_to_markers = skin_fit;
-    auto r = Retargeter::Create(testing::ShippedIctRig(), fit->marker_set, marker_template, options);
-    EXPECT_TRUE(r.ok()) << r.status().ToString();
-    DisplacementScorer held_out(**r, options.holdout), driving(**r, (*r)->setup().driving);
-    auto counts = RetargetTake(take->session,
-                               **r,
-                               [&](int64_t,
-                                   std::span<const Eigen::Vector3d> captured,
-                                   std::span<const uint8_t> valid,
-                                   const DrivenFrame& frame) {
-                                 held_out.Add(captured, valid, frame);
-                                 driving.Add(captured, valid, frame);
-                                 return Status::Ok();
-                               });
-    EXPECT_TRUE(counts.ok() && counts->held_frames == 0);
-    EXPECT_LT((*r)->setup().morph_rms_mm, 1.0);
-    return std::pair(held_out.Errors(), driving.Errors());
-  };
-  const auto [held_out, driving] = drive(true);
-  const auto [projected_held_out, projected_driving] = drive(false);
-  Print("Facial-Sing held out", held_out);
-  Print("Facial-Sing driving", driving);
-  Print("Facial-Sing projection only, held out", projected_held_out);
-  Print("Facial-Sing projection only, driving", projected_driving);
+  const Drive fitted = DriveTake(take->session, fit->marker_set, marker_template, options);
+  options.fit_skin_to_markers = false;
+  const Drive projected = DriveTake(take->session, fit->marker_set, marker_template, options);
+  EXPECT_EQ(fitted.held, 0);
+  EXPECT_LT(fitted.setup.morph_rms_mm, 1.0);
+  Print("Facial-Sing held out", fitted.held_out);
+  Print("Facial-Sing driving", fitted.driving);
+  Print("Facial-Sing projection only, held out", projected.held_out);
+  Print("Facial-Sing projection only, driving", projected.driving);
   EXPECT_EQ(options.holdout.size(), 3u);
-  EXPECT_LT(held_out.median_mm, 2.0);
-  EXPECT_LT(held_out.p95_mm, 6.0);
-  EXPECT_LT(held_out.mean_mm, projected_held_out.mean_mm);
-  EXPECT_LT(driving.median_mm, 0.5);
+  EXPECT_LT(fitted.held_out.median_mm, 2.0);
+  EXPECT_LT(fitted.held_out.p95_mm, 6.0);
+  EXPECT_LT(fitted.held_out.mean_mm, projected.held_out.mean_mm);
+  EXPECT_LT(fitted.driving.median_mm, 0.5);
 }
 
 }  // namespace

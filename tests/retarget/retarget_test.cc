@@ -21,6 +21,7 @@ namespace mimic::retarget {
 namespace {
 
 using testing::ShippedIctRig;
+using testing::ShippedLayoutMarkerSet;
 
 std::string MarkerSetText(const std::string& markers, uint32_t vertex_count = 26719) {
   return "{\"format\": \"mimic-markerset\", \"mesh\": \"m.obj\", \"mesh_vertex_count\": " +
@@ -298,14 +299,6 @@ TEST(RetargeterDrive, BadFramesDegradeAndNeverGiveNaN) {
   EXPECT_TRUE(AllFinite(frame));
 }
 
-}  // namespace
-}  // namespace mimic::retarget
-
-namespace mimic::retarget {
-namespace {
-
-using testing::ShippedLayoutMarkerSet;
-
 TEST(MarkerSetFit, FindsTheLayoutFromTheNeutralMarkersAlone) {
   const app::SimulatedCapture take = testing::Simulate(0.1, 3, app::FaultLevel::kNone);
   MarkerSetFitOptions options;
@@ -326,14 +319,6 @@ TEST(MarkerSetFit, FindsTheLayoutFromTheNeutralMarkersAlone) {
             << " candidates " << fit->candidates_tried << "\n";
   EXPECT_LT(worst, 1.0);
 }
-
-}  // namespace
-}  // namespace mimic::retarget
-
-namespace mimic::retarget {
-namespace {
-
-using testing::ShippedLayoutMarkerSet;
 
 TEST(RetargetMorph, TheModelTakesTheActorsShape) {
   const app::SimulatedCapture take = testing::SimulateActor(0.05, 4);
