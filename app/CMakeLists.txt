@@ -4,19 +4,22 @@ find_package(Threads REQUIRED)
 
 # What the commands share and the tests reach: the capture simulator.
 mimic_add_library(app
-  SOURCES src/simulation.cc
-  PUBLIC_DEPS mimic::retarget mimic::tracking mimic::face mimic::core)
+  SOURCES src/simulation.cc src/natnet_replay.cc src/frame_sequence.cc src/latency_histogram.cc src/session_recording.cc
+  PUBLIC_DEPS mimic::retarget mimic::tracking mimic::capture mimic::face mimic::core
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
 # The commands' rendering and video output, which the tests reach too; its headers are in src/.
 add_library(mimic_app_render
   src/asset_dir.cc
   src/face_render.cc
   src/video_sink.cc
-  src/retarget_render.cc)
+  src/retarget_render.cc
+  src/live_pipeline.cc)
 target_include_directories(mimic_app_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(mimic_app_render PRIVATE ${MIMIC_WARNING_FLAGS})
 target_compile_definitions(mimic_app_render PRIVATE MIMIC_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
-target_link_libraries(mimic_app_render PUBLIC mimic::app mimic::retarget mimic::face mimic::viewer mimic::core)
+target_link_libraries(mimic_app_render PUBLIC mimic::app mimic::retarget mimic::face mimic::viewer mimic::core
+  PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
 
 add_executable(mimic
   src/main.cc
@@ -29,8 +32,13 @@ add_executable(mimic
   src/rig_command.cc
   src/simulate_command.cc
   src/tracking_commands.cc
-  src/retarget_commands.cc)
+  src/retarget_commands.cc
+  src/live_command.cc
+  src/replay_command.cc)
 target_compile_options(mimic PRIVATE ${MIMIC_WARNING_FLAGS})
 target_link_libraries(mimic PRIVATE mimic_app_render mimic::app mimic::tracking mimic::capture mimic::face mimic::viewer CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
 install(TARGETS mimic RUNTIME DESTINATION bin)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/assets/ DESTINATION share/mimic/assets)
+if(MIMIC_VIEWER_HAS_WINDOW)
+  target_compile_definitions(mimic PRIVATE MIMIC_HAS_WINDOW=1)
+endif()

@@ -12,6 +12,8 @@ mimic_add_test(capture_test
   SOURCES capture/c3d_reference_test.cc capture/c3d_writer_test.cc capture/text_export_test.cc
     capture/replay_source_test.cc
     capture/c3d_bad_input_test.cc
+    capture/journal_test.cc
+    capture/natnet_test.cc
   DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 mimic_add_test(app_test

@@ -1,211 +1,125 @@
-// `mimic demo`: the bundled facial take replayed through the live pipeline. A capture thread
-// replays the take at its own rate into two rings: one to the pipeline thread, which reports the
-// pipeline's health once a second, and a deep one (over 10 s) to the recorder thread, so disk
-// syncs never stall the live path. Later stages (tracking, retargeting, the face) join the
-// pipeline thread as they land.
+// `mimic demo`: the bundled facial take replayed as a NatNet stream over loopback into the live
+// appliance, as a capture system would feed it: tracking from the template, retargeting onto the
+// face, recording. A window when there is a display; otherwise `demo.mp4` and the stats.
 #include <CLI/CLI.hpp>
-#include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdio>
 #include <ctime>
 #include <iostream>
 #include <string>
 #include <thread>
-#include <vector>
 
 #include "commands.h"
-#include "mimic/capture/c3d_writer.h"
-#include "mimic/capture/replay_source.h"
-#include "mimic/core/spsc_ring.h"
+#include "live_command.h"
+#include "mimic/app/natnet_replay.h"
+#include "mimic/capture/udp.h"
 
 namespace mimic::app {
 namespace {
 
 struct DemoArgs {
   std::string take;
+  std::string template_path;
   std::string out = "mimic-demo";
   double speed = 1.0;
+  bool headless = false;
+  bool no_video = false;
 };
 
-// Counters the capture thread publishes; the pipeline thread reads them for the health line.
-struct CaptureCounters {
-  std::atomic<int64_t> delivered{0};
-  std::atomic<int64_t> dropped{0};
-  std::atomic<int64_t> record_dropped{0};  // the recorder fell 10 s behind: reported loudly
-  std::atomic<bool> done{false};
-  std::atomic<bool> failed{false};
-};
-
-std::string TakeName() {
+std::string SessionName() {
   const std::time_t now = std::time(nullptr);
   std::tm local{};
   localtime_r(&now, &local);
   char name[64];
-  std::strftime(name, sizeof name, "demo-%Y%m%d-%H%M%S.c3d", &local);
+  std::strftime(name, sizeof name, "session-%Y%m%d-%H%M%S", &local);
   return name;
 }
 
-double Percentile(std::vector<double>* values, double q) {
-  if (values->empty()) return 0.0;
-  const size_t k = std::min(values->size() - 1, size_t(q * double(values->size())));
-  std::nth_element(values->begin(), values->begin() + long(k), values->end());
-  return (*values)[k];
+// A port nothing listens on now, for the loopback stream.
+Result<uint16_t> FreePort() {
+  auto probe = capture::UdpSocket::Bind("127.0.0.1", 0);
+  if (!probe.ok()) return probe.status();
+  return probe->local_port();
 }
 
 int RunDemo(const DemoArgs& args) {
-  const std::filesystem::path take_path =
-      args.take.empty() ? AssetDir() / "takes" / "facial-sing.c3d" : std::filesystem::path(args.take);
-  capture::ReplayOptions replay_options;
-  replay_options.speed = args.speed;
-  // Streamed, never loaded whole: a take of any length replays in bounded memory.
-  auto source = capture::ReplaySource::Open(take_path, replay_options);
-  if (!source.ok()) {
-    std::cerr << "mimic demo: " << source.status().ToString() << "\n";
+  const auto fail = [](const Status& status) {
+    std::cerr << "mimic demo: " << status.ToString() << "\n";
     return 1;
-  }
-  const Session& layout = source->layout();
-  std::printf(
-      "mimic demo: replaying %s through the live pipeline: %zu markers, %lld frames at %g Hz (%.1f s)%s\n",
-      take_path.string().c_str(),
-      layout.marker_count(),
-      static_cast<long long>(source->info().frame_count),
-      layout.point_rate_hz,
-      double(source->info().frame_count) / layout.point_rate_hz,
-      layout.analog.channels.empty() ? "" : "; analog channels are not replayed");
-  for (const auto& w : source->info().warnings) std::printf("warning: %s\n", w.c_str());
-  std::error_code ec;
-  std::filesystem::create_directories(args.out, ec);
-  const std::filesystem::path record_path = std::filesystem::path(args.out) / TakeName();
-  capture::C3dWriteOptions record_options;
-  record_options.point_scale = std::max(std::fabs(source->info().point_scale), 0.01);
-  Session record_layout = layout.WithoutFrames();
-  record_layout.analog = {};  // the replay carries markers only
-  auto recorder = capture::C3dStreamWriter::Create(record_path, record_layout, record_options);
-  if (!recorder.ok()) {
-    std::cerr << "mimic demo: " << recorder.status().ToString() << "\n";
-    return 1;
-  }
-
-  const size_t markers = source->layout().marker_count();
-  LabeledFrame prototype;
-  prototype.markers.resize(markers);
-  SpscRing<LabeledFrame> ring(256, prototype);
-  const double rate_hz = std::max(source->layout().point_rate_hz, 1.0);
-  SpscRing<LabeledFrame> record_ring(size_t(rate_hz * 10.0 * std::max(args.speed, 1.0)) + 1, prototype);
-  CaptureCounters counters;
-  std::string capture_error;
-  std::jthread capture([&] {
-    LabeledFrame frame = prototype;
-    while (true) {
-      auto more = source->Next(&frame);
-      if (!more.ok()) {
-        capture_error = more.status().ToString();
-        counters.failed = true;
-        break;
-      }
-      if (!*more) break;
-      if (args.speed == 0.0) {
-        // As fast as possible: a file can wait for the pipeline, so nothing is dropped.
-        while (!ring.TryPush(frame)) std::this_thread::yield();
-        while (!record_ring.TryPush(frame)) std::this_thread::yield();
-      } else {
-        // Live: stages keep up or lose frames; they never stall capture.
-        if (!ring.TryPush(frame)) counters.dropped.fetch_add(1, std::memory_order_relaxed);
-        if (!record_ring.TryPush(frame)) counters.record_dropped.fetch_add(1, std::memory_order_relaxed);
-      }
-      counters.delivered.fetch_add(1, std::memory_order_relaxed);
-    }
-    counters.done = true;
-  });
-
-  Status record_status;
-  std::jthread record([&] {
-    LabeledFrame frame = prototype;
-    while (true) {
-      if (!record_ring.TryPop(&frame)) {
-        if (counters.done && record_ring.size() == 0) break;
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));
-        continue;
-      }
-      if (record_status.ok()) record_status = recorder->Append(frame);
-    }
-    if (record_status.ok()) record_status = recorder->Close();
-  });
-
-  LabeledFrame frame = prototype;
-  MarkerFrame unlabeled;
-  unlabeled.points.reserve(markers);
-  std::vector<double> latencies_ms;
-  // A second's worth of samples at most: the health line never allocates on the pipeline thread.
-  latencies_ms.reserve(16384);
-  int64_t processed = 0, processed_at_report = 0, points_seen = 0;
-  auto last_report = std::chrono::steady_clock::now();
-  const auto start = last_report;
-  auto report = [&](bool final_line) {
-    const auto now = std::chrono::steady_clock::now();
-    const double dt = std::chrono::duration<double>(now - last_report).count();
-    const double fps = dt > 0 ? double(processed - processed_at_report) / dt : 0.0;
-    std::printf(
-        "%s t=%6.1fs  frames %6lld  fps %6.1f  latency p50 %.3f ms  p99 %.3f ms  dropped %lld  "
-        "ring %zu/%zu  recorder behind %zu, dropped %lld\n",
-        final_line ? "total" : "live ",
-        std::chrono::duration<double>(now - start).count(),
-        static_cast<long long>(processed),
-        fps,
-        Percentile(&latencies_ms, 0.5),
-        Percentile(&latencies_ms, 0.99),
-        static_cast<long long>(counters.dropped.load()),
-        ring.size(),
-        ring.capacity(),
-        record_ring.size(),
-        static_cast<long long>(counters.record_dropped.load()));
-    std::fflush(stdout);
-    latencies_ms.clear();
-    processed_at_report = processed;
-    last_report = now;
   };
-  while (true) {
-    if (!ring.TryPop(&frame)) {
-      if (counters.done && ring.size() == 0) break;
-      std::this_thread::sleep_for(std::chrono::microseconds(200));
-      continue;
+  const std::filesystem::path takes = AssetDir() / "takes";
+  const std::filesystem::path take = args.take.empty() ? takes / "facial-sing.c3d" : std::filesystem::path(args.take);
+  std::string template_path = args.template_path;
+  if (template_path.empty() && args.take.empty()) template_path = (takes / "facial-sing.template.csv").string();
+  auto data_port = FreePort();
+  if (!data_port.ok()) return fail(data_port.status());
+  auto command_port = FreePort();
+  if (!command_port.ok()) return fail(command_port.status());
+
+  const std::filesystem::path out(args.out);
+  LiveArgs live;
+  live.natnet = "udp://127.0.0.1:" + std::to_string(*data_port);
+  live.command_port = *command_port;
+  live.template_path = template_path;
+  live.record_dir = (out / SessionName()).string();
+  live.stats_path = (out / "stats.json").string();
+  live.headless = args.headless || std::getenv("DISPLAY") == nullptr;
+  if (live.headless && !args.no_video) live.video = (out / "demo.mp4").string();
+  std::error_code ec;
+  std::filesystem::create_directories(out, ec);
+  if (ec) return fail(IoError(out.string() + ": cannot create: " + ec.message()));
+  std::filesystem::remove(out / "demo.mp4", ec);
+
+  std::cout << "mimic demo: " << take.string() << " streamed as NatNet over loopback (" << live.natnet << ")\n";
+  NatNetReplayOptions replay;
+  replay.server.destination = {"127.0.0.1", *data_port};
+  replay.server.local_ip = "127.0.0.1";
+  replay.server.command_port = *command_port;
+  replay.speed = args.speed;
+  std::atomic<bool> replay_done{false}, stop_replay{false};
+  Status replay_status;
+  NatNetReplayCounts replayed;
+  std::jthread replay_thread;
+  std::chrono::steady_clock::time_point done_at;
+  // The replay starts once the pipeline listens, and the session ends shortly after it finishes,
+  // when the last frames have gone through.
+  auto finished = [&] {
+    if (!replay_thread.joinable()) {
+      replay_thread = std::jthread([&] {
+        auto counts = ReplayToNatNet(take, replay, stop_replay);
+        if (counts.ok()) {
+          replayed = *counts;
+        } else {
+          replay_status = counts.status();
+        }
+        replay_done = true;
+      });
     }
-    capture::Unlabel(frame, &unlabeled);
-    points_seen += int64_t(unlabeled.points.size());
-    if (latencies_ms.size() < latencies_ms.capacity()) {
-      latencies_ms.push_back(double(capture::SteadyNowNs() - frame.arrival_time_ns) * 1e-6);
-    }
-    ++processed;
-    if (std::chrono::steady_clock::now() - last_report >= std::chrono::seconds(1)) report(false);
-  }
-  capture.join();
-  record.join();
-  report(true);
-  if (counters.failed) {
-    std::cerr << "mimic demo: capture stopped: " << capture_error << "\n";
-    return 1;
-  }
-  if (!record_status.ok() || counters.record_dropped > 0) {
-    if (record_status.ok()) record_status = DataLoss("the recorder fell behind and lost frames");
-    std::cerr << "mimic demo: recording stopped: " << record_status.ToString() << "\n";
-    return 1;
-  }
-  std::cout << "replayed " << processed << " frames (" << points_seen << " marker observations); recorded "
-            << recorder->frames_written() << " frames to " << record_path.string() << "\n";
-  return 0;
+    if (!replay_done.load()) return false;
+    if (done_at == std::chrono::steady_clock::time_point{}) done_at = std::chrono::steady_clock::now();
+    return std::chrono::steady_clock::now() - done_at > std::chrono::milliseconds(300);
+  };
+  const int code = RunLive(live, finished);
+  stop_replay = true;
+  if (replay_thread.joinable()) replay_thread.join();
+  if (!replay_status.ok()) return fail(replay_status);
+  std::cout << "replayed " << replayed.frames << " frames; session in " << live.record_dir << ", stats in "
+            << live.stats_path << "\n";
+  return code;
 }
 
 }  // namespace
 
 void AddDemoCommand(CLI::App& cli, int* exit_code) {
-  auto* cmd =
-      cli.add_subcommand("demo", "Replay the bundled facial take through the live pipeline and record it");
+  auto* cmd = cli.add_subcommand(
+      "demo", "Replay the bundled facial take as a NatNet stream into the live appliance, record it, show the face");
   static DemoArgs args;
   cmd->add_option("--take", args.take, "C3D take to replay instead of the bundled one");
-  cmd->add_option("--speed", args.speed, "Playback speed: 1 real time, 0 as fast as possible")
-      ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--out", args.out, "Folder for the recording and other output")->capture_default_str();
+  cmd->add_option("--template", args.template_path, "Template of that take (without one only points are shown)");
+  cmd->add_option("--speed", args.speed, "Playback speed: 1 real time")->check(CLI::PositiveNumber);
+  cmd->add_option("--out", args.out, "Folder for the session, demo.mp4 and stats.json")->capture_default_str();
+  cmd->add_flag("--headless", args.headless, "No window even with a display: write demo.mp4");
+  cmd->add_flag("--no-video", args.no_video, "Headless without demo.mp4 (the stats only)");
   cmd->callback([exit_code] { *exit_code = RunDemo(args); });
 }
 

@@ -24,6 +24,9 @@ int main(int argc, char** argv) {
   mimic::app::AddTemplateCommand(cli, &exit_code);
   mimic::app::AddMarkerSetCommand(cli, &exit_code);
   mimic::app::AddRetargetCommand(cli, &exit_code);
+  mimic::app::AddLiveCommand(cli, &exit_code);
+  mimic::app::AddReplayCommand(cli, &exit_code);
+  mimic::app::AddRecoverCommand(cli, &exit_code);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

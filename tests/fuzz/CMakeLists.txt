@@ -1,6 +1,7 @@
 # libFuzzer targets. Configure with clang and MIMIC_BUILD_FUZZERS=ON; scripts/fuzz builds and runs
 # them.
 mimic_add_fuzzer(c3d_reader_fuzz DEPS mimic::capture)
+mimic_add_fuzzer(journal_fuzz DEPS mimic::capture)
 mimic_add_fuzzer(obj_parser_fuzz DEPS mimic::face)
 mimic_add_fuzzer(rig_definition_fuzz DEPS mimic::face)
 mimic_add_fuzzer(keys_fuzz DEPS mimic::face)

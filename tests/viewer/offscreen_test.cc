@@ -24,6 +24,19 @@ bool IsCyan(const uint8_t* p) { return p[2] > p[0] + 60 && p[1] > p[0] + 60; }
 // Skin is never bluer than green: magenta is the captured dots'.
 bool IsMagenta(const uint8_t* p) { return p[0] > p[1] + 60 && p[2] > p[1] + 40; }
 
+// Pale green, even where a line covers only part of a pixel.
+bool IsLineGreen(const uint8_t* p) { return p[1] > p[0] + 30 && p[1] > p[2] + 30; }
+
+// A line one pixel wide may cover the pixels either side of where its centre projects.
+bool LineNear(const Image& image, const Eigen::Vector2f& px) {
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      if (IsLineGreen(image.Pixel(int(px.x()) + dx, int(px.y()) + dy))) return true;
+    }
+  }
+  return false;
+}
+
 std::string Rgb(const uint8_t* p) {
   return "(" + std::to_string(p[0]) + ", " + std::to_string(p[1]) + ", " + std::to_string(p[2]) + ")";
 }
@@ -290,6 +303,51 @@ TEST_F(IctHeadRenderTest, OtherViewsShowTheHead) {
     Dump(image, "ict-" + std::string(ViewName(v)));
     EXPECT_FALSE(IsBackground(image.Pixel(kWidth / 2, kHeight / 2))) << ViewName(v);
   }
+}
+
+TEST_F(IctHeadRenderTest, LinesWithoutAHeadShowWhereTheyProject) {
+  const Eigen::Vector3f c = BoundsOf(mesh_.rest_positions_mm).center();
+  const std::vector<std::array<Eigen::Vector3f, 2>> lines = {
+      {c + Eigen::Vector3f(-60, 0, 0), c + Eigen::Vector3f(60, 0, 0)},
+      {c + Eigen::Vector3f(-40, -40, 20), c + Eigen::Vector3f(40, 40, 20)}};
+  const Image image = Draw({.lines_mm = lines}, View::kThreeQuarter);
+  Dump(image, "lines");
+  for (const auto& [a, b] : lines) {
+    for (const float t : {0.2f, 0.5f, 0.8f}) {
+      const Eigen::Vector3f p = a + (b - a) * t;
+      EXPECT_TRUE(LineNear(image, camera_.ProjectToPixel(p, kWidth, kHeight))) << p.transpose();
+    }
+  }
+  const uint8_t* off = PixelAt(image, c + Eigen::Vector3f(0, 40, 0));
+  EXPECT_TRUE(IsBackground(off)) << Rgb(off);
+}
+
+TEST_F(IctHeadRenderTest, LinesOnTheSkinShowAndThoseBehindItShowFaintly) {
+  const Eigen::Vector3f cheek = FrontMarkers()[1];
+  const face::MeshPart& face_part = *mesh_.FindPart("face");
+  Eigen::Vector3f above = cheek;
+  for (uint32_t v = face_part.first_vertex; v < face_part.first_vertex + face_part.vertex_count; ++v) {
+    const Eigen::Vector3f target = cheek + Eigen::Vector3f(0, 16, 0);
+    if ((mesh_.rest_positions_mm[v] - target).squaredNorm() < (above - target).squaredNorm()) {
+      above = mesh_.rest_positions_mm[v];
+    }
+  }
+  const Eigen::AlignedBox3f box = BoundsOf(mesh_.rest_positions_mm);
+  const Eigen::Vector3f back(box.center().x(), box.center().y(), box.min().z() + 10.0f);
+  const std::vector<std::array<Eigen::Vector3f, 2>> lines = {
+      {cheek, above}, {back - Eigen::Vector3f(30, 0, 0), back + Eigen::Vector3f(30, 0, 0)}};
+  FaceFrame frame = RestFrame();
+  frame.lines_mm = lines;
+  const Image image = Draw(frame, View::kFront);
+  Dump(image, "ict-lines");
+  EXPECT_TRUE(LineNear(image, camera_.ProjectToPixel((cheek + above) / 2.0f, kWidth, kHeight)));
+
+  const Image bare = Draw(RestFrame(), View::kFront);
+  const uint8_t* hidden = PixelAt(image, back);
+  const uint8_t* skin = PixelAt(bare, back);
+  EXPECT_FALSE(IsLineGreen(hidden)) << Rgb(hidden);
+  EXPECT_GT(hidden[1] - hidden[0], skin[1] - skin[0] + 5)
+      << "greener than the bare skin: " << Rgb(hidden) << " against " << Rgb(skin);
 }
 
 TEST(RenderFace, RendersOneImageInAFreshContext) {

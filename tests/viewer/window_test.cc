@@ -1,17 +1,22 @@
 // The window path under an X server: the test's DISPLAY if it has one, else an Xvfb it starts.
-// Skips when neither is there.
+// Skips when neither is there. Tests that set MIMIC_VIEWER_DUMP_DIR get the HUD's image there.
 #include "mimic/viewer/window.h"
 
+#include <GLFW/glfw3.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <string>
+#include <vector>
+
+#include "mimic/viewer/image.h"
 
 #if defined(__SANITIZE_ADDRESS__)
 // Mesa's GLX driver leaks a few kilobytes, and glfwTerminate unloads it, so its stacks name no
@@ -48,7 +53,7 @@ class Xvfb {
               fd.c_str(),
               "-screen",
               "0",
-              "640x480x24",
+              "1024x768x24",
               "-nolisten",
               "tcp",
               static_cast<char*>(nullptr));
@@ -85,38 +90,156 @@ face::FaceMesh Quad() {
   return mesh;
 }
 
-TEST(ViewerWindow, DrawsFramesAndCountsThem) {
-  const bool own_server = std::getenv("DISPLAY") == nullptr;
-  const std::filesystem::path binary = own_server ? FindXvfb() : std::filesystem::path();
-  if (own_server && binary.empty()) GTEST_SKIP() << "no DISPLAY and no Xvfb on PATH";
-  const face::FaceMesh mesh = Quad();
-  const ViewerWindowOptions options{.width = 320, .height = 240, .title = "mimic test", .vsync = false};
-  // A display Xvfb just reported free can be lost to another server starting at the same moment
-  // (parallel test runs): start a fresh one, a few times.
-  std::unique_ptr<Xvfb> server;
-  Result<std::unique_ptr<ViewerWindow>> window = FailedPrecondition("not tried");
-  for (int attempt = 0; attempt < (own_server ? 3 : 1) && !window.ok(); ++attempt) {
-    if (own_server) {
-      server = std::make_unique<Xvfb>(binary);
-      ASSERT_FALSE(server->display().empty()) << "Xvfb did not report a display";
-      ::setenv("DISPLAY", server->display().c_str(), 1);
-    }
-    window = ViewerWindow::Create(mesh, options);
+// What the window showed last, top row first. Mesa's software GLX, as under Xvfb, keeps the back
+// buffer through the swap and reads the front one as black; other drivers need not keep it.
+Image ReadWindow(int width, int height) {
+  Image image{width, height, std::vector<uint8_t>(size_t(width) * size_t(height) * 4)};
+  std::vector<uint8_t> bottom_up(image.rgba.size());
+  glReadBuffer(GL_BACK);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width, height, GL_RGBA, GL_UNSIGNED_BYTE, bottom_up.data());
+  const size_t row = size_t(width) * 4;
+  for (int y = 0; y < height; ++y) {
+    std::copy_n(&bottom_up[size_t(height - 1 - y) * row], row, &image.rgba[size_t(y) * row]);
   }
-  ASSERT_TRUE(window.ok()) << window.status().ToString();
-  const std::vector<Eigen::Vector3f> normals(4, Eigen::Vector3f::UnitZ());
-  const FaceFrame frame{.positions_mm = mesh.rest_positions_mm, .normals = normals};
-  auto camera = Camera::Framing(BoundsOf(mesh.rest_positions_mm), View::kFront, (*window)->aspect());
-  ASSERT_TRUE(camera.ok());
-  EXPECT_NEAR((*window)->aspect(), 320.0f / 240.0f, 1e-3f);
+  return image;
+}
 
+int Count(const Image& image, bool (*is)(const uint8_t*)) {
+  int n = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) n += is(image.Pixel(x, y)) ? 1 : 0;
+  }
+  return n;
+}
+
+bool IsProblemRed(const uint8_t* p) { return p[0] > 120 && p[1] < 40 && p[2] < 40; }
+bool IsAmber(const uint8_t* p) { return p[0] > 180 && p[1] > 100 && p[1] + 30 < p[0] && p[2] < 90; }
+bool IsCyan(const uint8_t* p) { return p[2] > p[0] + 60 && p[1] > p[0] + 60; }
+
+// Windows under the test's DISPLAY, else an Xvfb of its own.
+class ViewerWindowTest : public ::testing::Test {
+ protected:
+  static constexpr int kWidth = 800;
+  static constexpr int kHeight = 500;
+
+  void SetUp() override {
+    own_server_ = std::getenv("DISPLAY") == nullptr;
+    const std::filesystem::path binary = own_server_ ? FindXvfb() : std::filesystem::path();
+    if (own_server_ && binary.empty()) GTEST_SKIP() << "no DISPLAY and no Xvfb on PATH";
+    const ViewerWindowOptions options{
+        .width = kWidth, .height = kHeight, .title = "mimic test", .vsync = false};
+    // A display Xvfb just reported free can be lost to another server starting at the same moment
+    // (parallel test runs): start a fresh one, a few times.
+    Result<std::unique_ptr<ViewerWindow>> window = FailedPrecondition("not tried");
+    for (int attempt = 0; attempt < (own_server_ ? 3 : 1) && !window.ok(); ++attempt) {
+      if (own_server_) {
+        server_ = std::make_unique<Xvfb>(binary);
+        ASSERT_FALSE(server_->display().empty()) << "Xvfb did not report a display";
+        ::setenv("DISPLAY", server_->display().c_str(), 1);
+      }
+      window = ViewerWindow::Create(mesh_, options);
+    }
+    ASSERT_TRUE(window.ok()) << window.status().ToString();
+    window_ = std::move(*window);
+  }
+
+  void TearDown() override {
+    window_.reset();
+    if (own_server_) ::unsetenv("DISPLAY");
+  }
+
+  // Tests that look at pixels run on their own Xvfb only (see ReadWindow).
+  bool CanReadPixels() const { return own_server_; }
+
+  // Draws a few frames, so ImGui has laid its windows out, and returns the last.
+  Image Show(const FaceFrame& frame, const HudState* hud) {
+    for (int i = 0; i < 3; ++i) EXPECT_TRUE(window_->Frame(frame, hud));
+    return ReadWindow(kWidth, kHeight);
+  }
+
+  FaceFrame QuadFrame() const { return {.positions_mm = mesh_.rest_positions_mm, .normals = normals_}; }
+
+  const face::FaceMesh mesh_ = Quad();
+  const std::vector<Eigen::Vector3f> normals_ = std::vector<Eigen::Vector3f>(4, Eigen::Vector3f::UnitZ());
+  bool own_server_ = false;
+  std::unique_ptr<Xvfb> server_;
+  std::unique_ptr<ViewerWindow> window_;
+};
+
+TEST_F(ViewerWindowTest, DrawsFramesAndCountsThem) {
+  EXPECT_NEAR(window_->aspect(), float(kWidth) / float(kHeight), 1e-3f);
+  const FaceFrame frame = QuadFrame();
+  const HudState hud{.lines = {{"source", "replay"}}};
   const auto start = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() - start < std::chrono::milliseconds(1200)) {
-    ASSERT_TRUE((*window)->Frame(frame, *camera));
+    ASSERT_TRUE(window_->Frame(frame, &hud));
   }
-  EXPECT_GT((*window)->fps(), 5.0);
-  window->reset();
-  if (own_server) ::unsetenv("DISPLAY");
+  EXPECT_GT(window_->fps(), 5.0);
+}
+
+TEST_F(ViewerWindowTest, HudShowsWarningsInAmberAndProblemsInRed) {
+  if (!CanReadPixels()) GTEST_SKIP() << "reads pixels on its own Xvfb only";
+  window_->SetFramedBox(BoundsOf(mesh_.rest_positions_mm));
+  const HudState hud{
+      .lines = {{"source", "udp://0.0.0.0:1511"},
+                {"packets/s", "0"},
+                {"dropped", "12", /*warning=*/true},
+                {"recording", "off"}},
+      .problems = {"No data for 4.2 s from udp://0.0.0.0:1511\nIs the capture system streaming? Check its "
+                   "network settings (multicast group, interface) and the firewall."}};
+  const Image image = Show(QuadFrame(), &hud);
+  if (const char* dir = std::getenv("MIMIC_VIEWER_DUMP_DIR")) {
+    ASSERT_TRUE(WritePng(std::filesystem::path(dir) / "window-hud.png", image).ok());
+  }
+  EXPECT_GT(Count(image, IsProblemRed), 5000) << "a red problem panel";
+  EXPECT_GT(Count(image, IsAmber), 20) << "the dropped line in amber";
+
+  const HudState healthy{.lines = hud.lines};
+  const Image without_problems = Show(QuadFrame(), &healthy);
+  EXPECT_LT(Count(without_problems, IsProblemRed), 50);
+
+  window_->HandleKey(GLFW_KEY_H);
+  EXPECT_FALSE(window_->toggles().hud);
+  const Image hidden = Show(QuadFrame(), &hud);
+  EXPECT_EQ(Count(hidden, IsAmber), 0) << "the lines are hidden";
+  EXPECT_GT(Count(hidden, IsProblemRed), 5000) << "problems show regardless";
+}
+
+TEST_F(ViewerWindowTest, KeysFlipTheTogglesAndTurnTheCamera) {
+  const ViewerToggles defaults;
+  for (const auto& [key, toggle] : {std::pair{GLFW_KEY_M, &ViewerToggles::markers},
+                                    {GLFW_KEY_C, &ViewerToggles::captured_markers},
+                                    {GLFW_KEY_U, &ViewerToggles::muscles},
+                                    {GLFW_KEY_T, &ViewerToggles::marker_mesh},
+                                    {GLFW_KEY_H, &ViewerToggles::hud}}) {
+    window_->HandleKey(key);
+    EXPECT_NE(window_->toggles().*toggle, defaults.*toggle) << "key " << key;
+    window_->HandleKey(key);
+    EXPECT_EQ(window_->toggles().*toggle, defaults.*toggle) << "key " << key;
+  }
+
+  window_->SetFramedBox(BoundsOf(mesh_.rest_positions_mm), View::kThreeQuarter);
+  EXPECT_EQ(window_->orbit_pose().yaw_deg, OrbitPose::Of(View::kThreeQuarter).yaw_deg);
+  window_->HandleKey(GLFW_KEY_S);
+  EXPECT_EQ(window_->orbit_pose().yaw_deg, 90.0f);
+  window_->HandleKey(GLFW_KEY_F);
+  EXPECT_EQ(window_->orbit_pose().yaw_deg, 0.0f);
+  window_->HandleKey(GLFW_KEY_R);
+  EXPECT_EQ(window_->orbit_pose().yaw_deg, OrbitPose::Of(View::kThreeQuarter).yaw_deg);
+
+  window_->HandleKey(GLFW_KEY_ESCAPE);
+  EXPECT_FALSE(window_->Frame(QuadFrame(), nullptr)) << "Esc closes";
+}
+
+TEST_F(ViewerWindowTest, WhatAToggleHasOffIsLeftOut) {
+  if (!CanReadPixels()) GTEST_SKIP() << "reads pixels on its own Xvfb only";
+  const std::vector<Eigen::Vector3f> markers = {{-20, 10, 0}, {20, 10, 0}, {0, -20, 0}};
+  FaceFrame frame = QuadFrame();
+  frame.markers_mm = markers;
+  EXPECT_GT(Count(Show(frame, nullptr), IsCyan), 20);
+  window_->HandleKey(GLFW_KEY_M);
+  EXPECT_EQ(Count(Show(frame, nullptr), IsCyan), 0);
 }
 
 }  // namespace

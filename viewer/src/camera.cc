@@ -22,17 +22,28 @@ constexpr std::array<ViewEntry, 3> kViews = {{
     {View::kThreeQuarter, "three-quarter"},
 }};
 
+float Radians(float degrees) { return degrees * std::numbers::pi_v<float> / 180.0f; }
+
 // Unit vector from the box's centre towards the camera.
 Eigen::Vector3f TowardsCamera(View view) {
   switch (view) {
     case View::kFront: return Eigen::Vector3f::UnitZ();
     case View::kSide: return -Eigen::Vector3f::UnitX();
     case View::kThreeQuarter: {
-      const float yaw = kThreeQuarterYawDeg * std::numbers::pi_v<float> / 180.0f;
+      const float yaw = Radians(kThreeQuarterYawDeg);
       return {-std::sin(yaw), 0.0f, std::cos(yaw)};
     }
   }
   return Eigen::Vector3f::UnitZ();
+}
+
+Status ValidateFraming(const Eigen::AlignedBox3f& box_mm, float aspect, const CameraOptions& options) {
+  MIMIC_RETURN_IF_ERROR(options.Validate());
+  if (box_mm.isEmpty()) return InvalidArgument("camera: the box to frame is empty");
+  if (!(aspect > 0.0f) || !std::isfinite(aspect)) {
+    return InvalidArgument("camera: aspect must be positive, not " + std::to_string(aspect));
+  }
+  return Status::Ok();
 }
 
 }  // namespace
@@ -72,14 +83,34 @@ Result<Camera> Camera::Framing(const Eigen::AlignedBox3f& box_mm,
                                View view,
                                float aspect,
                                const CameraOptions& options) {
-  MIMIC_RETURN_IF_ERROR(options.Validate());
-  if (box_mm.isEmpty()) return InvalidArgument("camera: the box to frame is empty");
-  if (!(aspect > 0.0f) || !std::isfinite(aspect)) {
-    return InvalidArgument("camera: aspect must be positive, not " + std::to_string(aspect));
-  }
+  MIMIC_RETURN_IF_ERROR(ValidateFraming(box_mm, aspect, options));
   const Eigen::Vector3f back = TowardsCamera(view);  // view space +Z
   const Eigen::Vector3f up = Eigen::Vector3f::UnitY();
-  const Eigen::Vector3f right = up.cross(back);
+  return Aimed(box_mm, back, up.cross(back), up, aspect, options, 1.0f, Eigen::Vector2f::Zero());
+}
+
+Result<Camera> Camera::Orbit(const Eigen::AlignedBox3f& box_mm,
+                             const OrbitPose& pose,
+                             float aspect,
+                             const CameraOptions& options) {
+  MIMIC_RETURN_IF_ERROR(ValidateFraming(box_mm, aspect, options));
+  MIMIC_RETURN_IF_ERROR(pose.Validate());
+  const float yaw = Radians(pose.yaw_deg);
+  const float pitch = Radians(pose.pitch_deg);
+  const Eigen::Vector3f back(
+      -std::sin(yaw) * std::cos(pitch), std::sin(pitch), std::cos(yaw) * std::cos(pitch));
+  const Eigen::Vector3f right(std::cos(yaw), 0.0f, std::sin(yaw));
+  return Aimed(box_mm, back, right, back.cross(right), aspect, options, pose.zoom, pose.pan_mm);
+}
+
+Camera Camera::Aimed(const Eigen::AlignedBox3f& box_mm,
+                     const Eigen::Vector3f& back,
+                     const Eigen::Vector3f& right,
+                     const Eigen::Vector3f& up,
+                     float aspect,
+                     const CameraOptions& options,
+                     float zoom,
+                     const Eigen::Vector2f& pan_mm) {
   const Eigen::Vector3f centre = box_mm.center();
   const float tan_y =
       std::tan(options.vertical_fov_deg * std::numbers::pi_v<float> / 360.0f) / options.margin;
@@ -96,9 +127,10 @@ Result<Camera> Camera::Framing(const Eigen::AlignedBox3f& box_mm,
                          depth_offset + std::abs(c.dot(up)) / tan_y});
     radius = std::max(radius, c.norm());
   }
+  distance /= zoom;
 
   Camera camera;
-  camera.eye_mm_ = centre + back * distance;
+  camera.eye_mm_ = centre + back * distance + right * pan_mm.x() + up * pan_mm.y();
   Eigen::Matrix3f view_from_face_rotation;
   view_from_face_rotation.row(0) = right;
   view_from_face_rotation.row(1) = up;
@@ -128,6 +160,48 @@ Eigen::Vector2f Camera::ProjectToPixel(const Eigen::Vector3f& point_mm, int widt
   const float ndc_x = clip.x() / clip.w();
   const float ndc_y = clip.y() / clip.w();
   return {(ndc_x + 1.0f) * 0.5f * float(width), (1.0f - ndc_y) * 0.5f * float(height)};
+}
+
+float Camera::MmPerPixelAt(const Eigen::Vector3f& point_mm, int height) const {
+  const float depth_mm = -(view_from_face_ * point_mm.homogeneous()).z();
+  return 2.0f * depth_mm / (clip_from_view_(1, 1) * float(height));
+}
+
+OrbitPose OrbitPose::Of(View view) {
+  switch (view) {
+    case View::kFront: return {};
+    case View::kSide: return {.yaw_deg = 90.0f};
+    case View::kThreeQuarter: return {.yaw_deg = kThreeQuarterYawDeg};
+  }
+  return {};
+}
+
+Status OrbitPose::Validate() const {
+  if (!std::isfinite(yaw_deg) || !pan_mm.allFinite()) {
+    return InvalidArgument("camera: the orbit's yaw and pan must be finite");
+  }
+  if (!(std::abs(pitch_deg) < 90.0f)) {
+    return InvalidArgument("camera: the orbit's pitch must be between -90 and 90 degrees, not " +
+                           std::to_string(pitch_deg));
+  }
+  if (!(zoom > 0.0f) || !std::isfinite(zoom)) {
+    return InvalidArgument("camera: the orbit's zoom must be positive, not " + std::to_string(zoom));
+  }
+  return Status::Ok();
+}
+
+void OrbitControl::Turn(const Eigen::Vector2f& drag_px) {
+  pose.yaw_deg = std::remainder(pose.yaw_deg + drag_px.x() * kDegreesPerPixel, 360.0f);
+  pose.pitch_deg = std::clamp(pose.pitch_deg + drag_px.y() * kDegreesPerPixel, -kMaxPitchDeg, kMaxPitchDeg);
+}
+
+void OrbitControl::Pan(const Eigen::Vector2f& drag_px, float mm_per_px) {
+  // The camera moves against the drag; image y runs down, the pan's up.
+  pose.pan_mm += Eigen::Vector2f(-drag_px.x(), drag_px.y()) * mm_per_px;
+}
+
+void OrbitControl::Zoom(float steps) {
+  pose.zoom = std::clamp(pose.zoom * std::pow(kZoomPerStep, steps), kMinZoom, kMaxZoom);
 }
 
 }  // namespace mimic::viewer

@@ -207,6 +207,31 @@ struct DotLook {
 constexpr DotLook kMarkerDot = {{0.25f, 0.95f, 1.0f}, 2.5f};
 constexpr DotLook kCapturedDot = {{1.0f, 0.25f, 0.85f}, 3.5f};
 
+constexpr const char* kLineVertexShader = R"(#version 330 core
+layout(location = 0) in vec3 position_mm;
+uniform mat4 view_from_face;
+uniform mat4 clip_from_view;
+// Towards the eye: a segment between two points on the skin cuts under its curve by about a
+// millimetre over a marker mesh's edge.
+const float kLiftMm = 2.0;
+void main() {
+  vec4 p = view_from_face * vec4(position_mm, 1.0);
+  p.xyz += normalize(-p.xyz) * kLiftMm;
+  gl_Position = clip_from_view * p;
+}
+)";
+
+constexpr const char* kLineFragmentShader = R"(#version 330 core
+uniform vec4 line_colour;
+out vec4 colour;
+void main() { colour = line_colour; }
+)";
+
+constexpr std::array<float, 3> kLineColour = {0.55f, 1.0f, 0.55f};
+constexpr float kLineOpacity = 0.85f;
+constexpr float kHiddenLineOpacity = 0.25f;
+static_assert(sizeof(std::array<Eigen::Vector3f, 2>) == 6 * sizeof(float), "segments upload as they are");
+
 // One triangle covering the viewport, from gl_VertexID alone.
 constexpr const char* kBackgroundVertexShader = R"(#version 330 core
 out float height;
@@ -307,6 +332,9 @@ struct FaceRenderer::Gl {
   GLuint marker_vao = 0;
   StreamBuffer marker_positions;
 
+  GLuint line_vao = 0;
+  StreamBuffer line_positions;
+
   GLuint background_vao = 0;  // core profile draws need a VAO even without attributes
 
   GLuint mesh_program = 0;
@@ -328,11 +356,17 @@ struct FaceRenderer::Gl {
   GLint dot_colour = -1;
   GLint dot_radius_mm = -1;
 
+  GLuint line_program = 0;
+  GLint line_view_from_face = -1;
+  GLint line_clip_from_view = -1;
+  GLint line_colour = -1;
+
   GLuint background_program = 0;
 
   ~Gl() {
     glDeleteProgram(mesh_program);
     glDeleteProgram(marker_program);
+    glDeleteProgram(line_program);
     glDeleteProgram(background_program);
     const GLuint buffers[] = {positions.id,
                               normals.id,
@@ -340,9 +374,10 @@ struct FaceRenderer::Gl {
                               mesh_indices,
                               overlay_positions.id,
                               overlay_indices.id,
-                              marker_positions.id};
+                              marker_positions.id,
+                              line_positions.id};
     glDeleteBuffers(GLsizei(std::size(buffers)), buffers);
-    const GLuint arrays[] = {mesh_vao, overlay_vao, marker_vao, background_vao};
+    const GLuint arrays[] = {mesh_vao, overlay_vao, marker_vao, line_vao, background_vao};
     glDeleteVertexArrays(GLsizei(std::size(arrays)), arrays);
   }
 
@@ -429,6 +464,28 @@ struct FaceRenderer::Gl {
     glUniform1i(flat_normals, 0);
   }
 
+  // Lines never write depth, so dots drawn after them stay whole.
+  void DrawLines(std::span<const std::array<Eigen::Vector3f, 2>> lines_mm, const Camera& camera) {
+    glBindVertexArray(line_vao);
+    glUseProgram(line_program);
+    glUniformMatrix4fv(line_view_from_face, 1, GL_FALSE, camera.view_from_face().data());
+    glUniformMatrix4fv(line_clip_from_view, 1, GL_FALSE, camera.clip_from_view().data());
+    line_positions.Upload(GL_ARRAY_BUFFER, lines_mm.data(), lines_mm.size_bytes());
+    glEnable(GL_BLEND);
+    glBlendFuncSeparate(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA, GL_ZERO, GL_ONE);
+    glDepthMask(GL_FALSE);
+    const auto vertices = GLsizei(lines_mm.size() * 2);
+    glDepthFunc(GL_GREATER);  // behind the skin: faint
+    glUniform4f(line_colour, kLineColour[0], kLineColour[1], kLineColour[2], kHiddenLineOpacity);
+    glDrawArrays(GL_LINES, 0, vertices);
+    glDepthFunc(GL_LEQUAL);
+    glUniform4f(line_colour, kLineColour[0], kLineColour[1], kLineColour[2], kLineOpacity);
+    glDrawArrays(GL_LINES, 0, vertices);
+    glDepthFunc(GL_LESS);
+    glDepthMask(GL_TRUE);
+    glDisable(GL_BLEND);
+  }
+
   // With the marker program bound.
   void DrawDots(std::span<const Eigen::Vector3f> points_mm, const DotLook& look) {
     if (points_mm.empty()) return;
@@ -492,6 +549,9 @@ Result<std::unique_ptr<FaceRenderer>> FaceRenderer::Create(const face::FaceMesh&
   auto background_program = LinkProgram(kBackgroundVertexShader, kBackgroundFragmentShader, "background");
   if (!background_program.ok()) return background_program.status();
   gl->background_program = *background_program;
+  auto line_program = LinkProgram(kLineVertexShader, kLineFragmentShader, "line");
+  if (!line_program.ok()) return line_program.status();
+  gl->line_program = *line_program;
 
   const GLuint p = gl->mesh_program;
   gl->mesh_view_from_face = glGetUniformLocation(p, "view_from_face");
@@ -509,9 +569,12 @@ Result<std::unique_ptr<FaceRenderer>> FaceRenderer::Create(const face::FaceMesh&
   gl->pixels_per_mm = glGetUniformLocation(gl->marker_program, "pixels_per_mm_at_1mm");
   gl->dot_colour = glGetUniformLocation(gl->marker_program, "dot_colour");
   gl->dot_radius_mm = glGetUniformLocation(gl->marker_program, "radius_mm");
+  gl->line_view_from_face = glGetUniformLocation(gl->line_program, "view_from_face");
+  gl->line_clip_from_view = glGetUniformLocation(gl->line_program, "clip_from_view");
+  gl->line_colour = glGetUniformLocation(gl->line_program, "line_colour");
 
-  GLuint buffers[7];
-  glGenBuffers(7, buffers);
+  GLuint buffers[8];
+  glGenBuffers(8, buffers);
   gl->positions.id = buffers[0];
   gl->normals.id = buffers[1];
   gl->iris_mm = buffers[2];
@@ -519,12 +582,14 @@ Result<std::unique_ptr<FaceRenderer>> FaceRenderer::Create(const face::FaceMesh&
   gl->overlay_positions.id = buffers[4];
   gl->overlay_indices.id = buffers[5];
   gl->marker_positions.id = buffers[6];
-  GLuint arrays[4];
-  glGenVertexArrays(4, arrays);
+  gl->line_positions.id = buffers[7];
+  GLuint arrays[5];
+  glGenVertexArrays(5, arrays);
   gl->mesh_vao = arrays[0];
   gl->overlay_vao = arrays[1];
   gl->marker_vao = arrays[2];
-  gl->background_vao = arrays[3];
+  gl->line_vao = arrays[3];
+  gl->background_vao = arrays[4];
 
   const auto position_attribute = [](GLuint index, GLuint buffer) {
     glBindBuffer(GL_ARRAY_BUFFER, buffer);
@@ -555,6 +620,8 @@ Result<std::unique_ptr<FaceRenderer>> FaceRenderer::Create(const face::FaceMesh&
   glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, gl->overlay_indices.id);
   glBindVertexArray(gl->marker_vao);
   position_attribute(0, gl->marker_positions.id);
+  glBindVertexArray(gl->line_vao);
+  position_attribute(0, gl->line_positions.id);
   glBindVertexArray(0);
 
   if (const GLenum error = glGetError(); error != GL_NO_ERROR) {
@@ -570,6 +637,7 @@ void FaceRenderer::Draw(const FaceFrame& frame, const Camera& camera, int width,
   assert(head ? frame.positions_mm.size() == gl.vertex_count && frame.normals.size() == gl.vertex_count
               : frame.normals.empty());
   const bool dots = !frame.markers_mm.empty() || !frame.captured_markers_mm.empty();
+  const bool lines = !frame.lines_mm.empty();
 
   glViewport(0, 0, width, height);
   glDisable(GL_CULL_FACE);
@@ -605,8 +673,9 @@ void FaceRenderer::Draw(const FaceFrame& frame, const Camera& camera, int width,
 
   if (!frame.muscles.empty()) {
     gl.DrawMuscles(frame);
-    if (dots) {
-      // Markers are hidden by the skin only, not by the muscles: lay the skin's depth again.
+    if (dots || lines) {
+      // Lines and markers are hidden by the skin only, not by the muscles: lay the skin's depth
+      // again.
       glClear(GL_DEPTH_BUFFER_BIT);
       if (head) {
         glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
@@ -616,6 +685,7 @@ void FaceRenderer::Draw(const FaceFrame& frame, const Camera& camera, int width,
     }
   }
 
+  if (lines) gl.DrawLines(frame.lines_mm, camera);
   if (dots) {
     glBindVertexArray(gl.marker_vao);
     glUseProgram(gl.marker_program);

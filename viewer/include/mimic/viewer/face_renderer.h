@@ -1,5 +1,5 @@
-// Draws the head with OpenGL 3.3 core: the skin and the parts around it, muscles over it and
-// marker dots, into whatever framebuffer is bound (an offscreen FBO or a window).
+// Draws the head with OpenGL 3.3 core: the skin and the parts around it, muscles and lines over it
+// and marker dots, into whatever framebuffer is bound (an offscreen FBO or a window).
 #pragma once
 
 #include <Eigen/Core>
@@ -32,6 +32,9 @@ struct FaceFrame {
   // Magenta dots, a little larger and under the cyan ones, so captured markers can be told from
   // virtual markers on the skin and a virtual marker on its captured one shows as a ringed dot.
   std::span<const Eigen::Vector3f> captured_markers_mm{};
+  // Line segments over the skin, such as the marker mesh's edges: thin and pale green, faint where
+  // the skin hides them.
+  std::span<const std::array<Eigen::Vector3f, 2>> lines_mm{};
 };
 
 // Owns the GL objects for one FaceMesh's topology: made with a current GL 3.3 core context and

@@ -1,0 +1,378 @@
+// `mimic live`: the appliance. NatNet in, the face on screen (a window, a video or nothing), the
+// session recorded; `mimic recover DIR` rebuilds a session's C3D files after a crash.
+#include "live_command.h"
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "commands.h"
+#include "face_render.h"
+#include "mimic/app/live_pipeline.h"
+#include "mimic/app/session_recording.h"
+#include "mimic/capture/replay_source.h"
+#include "video_sink.h"
+#if MIMIC_HAS_WINDOW
+#include "mimic/viewer/window.h"
+#endif
+
+namespace mimic::app {
+
+std::atomic<bool> g_interrupted{false};
+
+namespace {
+
+void OnSignal(int) { g_interrupted = true; }
+
+// Options from a TOML file (CLI11's own reader) or a JSON object: {"natnet": "udp://...",
+// "headless": true, ...}, keys named as the long flags.
+class TomlOrJsonConfig : public CLI::ConfigTOML {
+ public:
+  std::vector<CLI::ConfigItem> from_config(std::istream& input) const override {
+    std::stringstream text;
+    text << input.rdbuf();
+    const std::string content = text.str();
+    const size_t first = content.find_first_not_of(" \t\r\n");
+    if (first == std::string::npos || content[first] != '{') {
+      std::istringstream toml(content);
+      return CLI::ConfigTOML::from_config(toml);
+    }
+    const auto json = nlohmann::json::parse(content, nullptr, false);
+    if (json.is_discarded() || !json.is_object()) throw CLI::ParseError("the config file is not a JSON object", 2);
+    std::vector<CLI::ConfigItem> parsed;
+    for (const auto& [key, value] : json.items()) {
+      CLI::ConfigItem item;
+      item.name = key;
+      if (value.is_string()) {
+        item.inputs = {value.get<std::string>()};
+      } else if (value.is_boolean()) {
+        item.inputs = {value.get<bool>() ? "true" : "false"};
+      } else if (value.is_number()) {
+        item.inputs = {value.dump()};
+      } else {
+        throw CLI::ParseError("config key '" + key + "' must be a string, number or boolean", 2);
+      }
+      parsed.push_back(std::move(item));
+    }
+    return parsed;
+  }
+};
+
+std::string Fixed(double value, int decimals) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
+
+// `face` is the shipped face, loaded when there is a template to drive it with.
+Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* face) {
+  LiveOptions options;
+  auto server = capture::UdpEndpoint::Parse(args.natnet);
+  if (!server.ok()) return server.status();
+  options.natnet.server = *server;
+  options.natnet.multicast_group = args.multicast;
+  options.natnet.interface_ip = args.interface_ip;
+  options.natnet.unicast = args.unicast;
+  if (args.command_port < 0 || args.command_port > 65535) return InvalidArgument("--command-port: 0 to 65535");
+  options.natnet.command_port = uint16_t(args.command_port);
+  if (!args.natnet_version.empty()) {
+    auto version = natnet::ParseVersion(args.natnet_version);
+    if (!version.ok()) return version.status();
+    options.natnet.version = *version;
+  }
+  if (!args.template_path.empty()) {
+    auto marker_template = tracking::ReadTemplateCsv(args.template_path);
+    if (!marker_template.ok()) return marker_template.status();
+    options.marker_template = std::move(marker_template.value());
+    options.rig = face->rig.get();
+    if (!args.markerset_path.empty()) {
+      auto marker_set = retarget::ReadMarkerSetJson(args.markerset_path, *face->mesh);
+      if (!marker_set.ok()) return marker_set.status();
+      options.marker_set = std::move(marker_set.value());
+    }
+  } else if (!args.markerset_path.empty()) {
+    return InvalidArgument("--markerset needs --template: the marker set names the template's labels");
+  }
+  options.record_dir = args.record_dir;
+  if (!args.restream.empty()) {
+    auto restream = capture::UdpEndpoint::Parse(args.restream);
+    if (!restream.ok()) return restream.status();
+    options.restream = *restream;
+  }
+  options.delay_ms = args.delay_ms;
+  return options;
+}
+
+// What the screen shows of a ShownFrame: missing markers left out.
+struct FaceView {
+  std::vector<Eigen::Vector3f> virtual_dots, captured_dots;
+  std::vector<viewer::OverlayMesh> muscles;
+
+  viewer::FaceFrame Make(const ShownFrame& shown, const face::FaceRig* rig, bool with_muscles) {
+    virtual_dots.clear();
+    captured_dots.clear();
+    for (const auto& p : shown.virtual_markers_mm) {
+      if (p.allFinite()) virtual_dots.push_back(p);
+    }
+    for (const auto& p : shown.captured_mm) {
+      if (p.allFinite()) captured_dots.push_back(p);
+    }
+    muscles.clear();
+    if (with_muscles && rig != nullptr && shown.muscle_positions_mm.size() == rig->muscles().size()) {
+      for (size_t m = 0; m < rig->muscles().size(); ++m) {
+        muscles.push_back({shown.muscle_positions_mm[m], rig->muscles()[m].triangles, false});
+      }
+    }
+    viewer::FaceFrame frame;
+    frame.positions_mm = shown.positions_mm;
+    frame.normals = shown.normals;
+    frame.muscles = muscles;
+    frame.markers_mm = virtual_dots;
+    frame.captured_markers_mm = captured_dots;
+    frame.lines_mm = shown.marker_mesh_mm;
+    return frame;
+  }
+};
+
+std::string HealthLine(const LivePipeline& pipeline, double t_s) {
+  const LiveCounters& c = pipeline.counters();
+  const LatencySummary latency = pipeline.Latencies();
+  char text[512];
+  std::snprintf(text, sizeof text,
+                "live  t=%6.1fs  fps %6.1f  frames %lld  markers %lld seen / %lld labeled  never came %lld  dropped "
+                "%lld  late %lld  ready p50 %.3f p99 %.3f ms  shown p99 %.1f ms%s",
+                t_s, pipeline.frames_per_second(), (long long)c.frames.load(), (long long)c.last_points.load(),
+                (long long)c.last_labeled.load(), (long long)c.missing.load(), (long long)c.dropped.load(),
+                (long long)pipeline.frames_late(), latency.ready.p50_ms, latency.ready.p99_ms,
+                latency.shown.p99_ms,
+                c.recording.load() ? "  REC" : (c.recording_failed.load() ? "  RECORDING FAILED" : ""));
+  return text;
+}
+
+// The box the views frame: the driven head, or the points when there is no face.
+Eigen::AlignedBox3f ShownBox(const LivePipeline& pipeline, const ShownFrame& shown) {
+  if (pipeline.mesh() != nullptr) return FaceFramingBox(*pipeline.mesh());
+  Eigen::AlignedBox3f box;
+  for (const auto& p : shown.captured_mm) {
+    if (p.allFinite()) box.extend(p);
+  }
+  return box;
+}
+
+}  // namespace
+
+int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
+  const auto fail = [](const Status& status) {
+    std::cerr << "mimic live: " << status.ToString() << "\n";
+    return 1;
+  };
+  std::optional<ShippedFace> face;
+  if (!args.template_path.empty()) {
+    auto loaded = LoadShippedFace();
+    if (!loaded.ok()) return fail(loaded.status());
+    face = std::move(loaded.value());
+  }
+  auto options = MakeLiveOptions(args, face ? &*face : nullptr);
+  if (!options.ok()) return fail(options.status());
+  auto created = LivePipeline::Create(std::move(options.value()));
+  if (!created.ok()) return fail(created.status());
+  LivePipeline& pipeline = **created;
+  std::cout << pipeline.setup_text();
+  for (const auto& [label, value] : pipeline.HealthLines()) {
+    if (label == "listening" || label == "recording") std::cout << label << ": " << value << "\n";
+  }
+  std::cout.flush();
+
+  g_interrupted = false;
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  if (Status started = pipeline.Start(); !started.ok()) return fail(started);
+
+  const auto start = std::chrono::steady_clock::now();
+  auto elapsed_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  auto done = [&] {
+    return g_interrupted.load() || (args.duration_s > 0.0 && elapsed_s() >= args.duration_s) ||
+           (finished && finished());
+  };
+  double next_report_s = 1.0;
+  std::vector<std::string> last_problems;
+  auto report = [&] {
+    if (elapsed_s() < next_report_s) return;
+    next_report_s += 1.0;
+    std::cout << HealthLine(pipeline, elapsed_s()) << "\n";
+    std::vector<std::string> problems = pipeline.Problems();
+    if (problems != last_problems) {
+      for (const std::string& p : problems) std::cout << "  ! " << p << "\n";
+      last_problems = std::move(problems);
+    }
+    std::cout.flush();
+  };
+  const face::FaceRig* rig = pipeline.retargeter() ? &pipeline.retargeter()->rig() : nullptr;
+  FaceView view;
+  int exit_code = 0;
+
+  bool windowed = false;
+#if MIMIC_HAS_WINDOW
+  if (!args.headless && std::getenv("DISPLAY") != nullptr) {
+    static const face::FaceMesh kNoMesh;
+    auto window = viewer::ViewerWindow::Create(pipeline.mesh() ? *pipeline.mesh() : kNoMesh);
+    if (!window.ok()) {
+      std::cerr << "mimic live: no window (" << window.status().ToString() << "); running headless\n";
+    } else {
+      windowed = true;
+      bool framed = false;
+      viewer::HudState hud;
+      while (!done()) {
+        const bool fresh = pipeline.UpdateShown();
+        const ShownFrame& shown = pipeline.shown();
+        if (!framed) {
+          const Eigen::AlignedBox3f box = ShownBox(pipeline, shown);
+          if (!box.isEmpty()) {
+            (*window)->SetFramedBox(box);
+            framed = true;
+          }
+        }
+        hud.lines.clear();
+        for (auto& [label, value] : pipeline.HealthLines()) hud.lines.push_back({label, value, false});
+        hud.lines.push_back({"viewer", Fixed((*window)->fps(), 0) + " fps", false});
+        hud.problems = pipeline.Problems();
+        const viewer::FaceFrame frame = view.Make(shown, rig, (*window)->toggles().muscles);
+        if (!(*window)->Frame(frame, &hud)) break;
+        if (fresh) pipeline.MarkShown(capture::SteadyNowNs());
+        report();
+      }
+    }
+  }
+#endif
+  if (!windowed && !args.video.empty()) {
+    auto size = ParseImageSize(args.video_size);
+    if (!size.ok()) return fail(size.status());
+    auto context = viewer::OffscreenContext::Create(size->first, size->second);
+    if (!context.ok()) return fail(context.status());
+    static const face::FaceMesh kNoMesh;
+    auto renderer = viewer::FaceRenderer::Create(pipeline.mesh() ? *pipeline.mesh() : kNoMesh);
+    if (!renderer.ok()) return fail(renderer.status());
+    auto sink = VideoSink::Open(args.video, size->first, size->second, args.video_fps);
+    if (!sink.ok()) return fail(sink.status());
+    std::optional<viewer::Camera> camera;
+    viewer::Image image;
+    int64_t video_frames = 0;
+    while (!done()) {
+      // Video time follows the clock: a frame that took too long to draw is repeated, so the
+      // video lasts as long as the session.
+      const double due_s = double(video_frames) / double(args.video_fps);
+      if (elapsed_s() < due_s) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        report();
+        continue;
+      }
+      const bool fresh = pipeline.UpdateShown();
+      const ShownFrame& shown = pipeline.shown();
+      if (!camera) {
+        const Eigen::AlignedBox3f box = ShownBox(pipeline, shown);
+        if (!box.isEmpty()) {
+          auto framing = viewer::Camera::Framing(box, viewer::View::kFront, float(size->first) / float(size->second));
+          if (framing.ok()) camera = *framing;
+        }
+      }
+      if (camera && (fresh || image.rgba.empty())) {
+        (*renderer)->Draw(view.Make(shown, rig, false), *camera, size->first, size->second);
+        (*context)->ReadPixels(&image);
+        if (fresh) pipeline.MarkShown(capture::SteadyNowNs());
+      }
+      if (!image.rgba.empty()) {
+        while (double(video_frames) / double(args.video_fps) <= elapsed_s()) {
+          if (Status written = (*sink)->Write(image); !written.ok()) {
+            exit_code = fail(written);
+            break;
+          }
+          ++video_frames;
+        }
+      } else {
+        ++video_frames;  // nothing to show yet: the video starts with the first face
+      }
+      if (exit_code != 0) break;
+      report();
+    }
+    if (Status closed = (*sink)->Close(); !closed.ok()) exit_code = fail(closed);
+    std::cout << "video: " << args.video << " (" << video_frames << " frames at " << args.video_fps << " fps)\n";
+  } else if (!windowed) {
+    while (!done()) {
+      if (pipeline.UpdateShown()) pipeline.MarkShown(capture::SteadyNowNs());
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      report();
+    }
+  }
+  std::signal(SIGINT, SIG_DFL);
+  std::signal(SIGTERM, SIG_DFL);
+
+  const Status stopped = pipeline.Stop();
+  std::cout << "total " << HealthLine(pipeline, elapsed_s()) << "\n";
+  if (!args.record_dir.empty()) {
+    if (stopped.ok()) {
+      std::cout << "recorded " << args.record_dir << ": " << pipeline.recording_text() << "\n";
+    } else {
+      exit_code = fail(stopped);
+    }
+  }
+  if (!args.stats_path.empty()) {
+    std::ofstream stats(args.stats_path);
+    stats << pipeline.ToJson() << "\n";
+    if (!stats) exit_code = fail(IoError(args.stats_path + ": cannot write the stats"));
+  }
+  return exit_code;
+}
+
+void AddLiveCommand(CLI::App& cli, int* exit_code) {
+  auto* cmd = cli.add_subcommand("live", "Receive a NatNet marker stream, track, retarget and show the face live");
+  static LiveArgs args;
+  cmd->config_formatter(std::make_shared<TomlOrJsonConfig>());
+  cmd->set_config("--config", "", "Options from a TOML or JSON file (keys as the long flags); flags override it");
+  cmd->add_option("--natnet", args.natnet, "The server: udp://HOST:DATA_PORT")->capture_default_str();
+  cmd->add_option("--template", args.template_path, "The actor's neutral markers (template.csv) to label and drive");
+  cmd->add_option("--markerset", args.markerset_path, "Marker set (markerset.json); fitted from the template if left out");
+  cmd->add_option("--multicast", args.multicast, "Join this multicast group (Motive: 239.255.42.99)");
+  cmd->add_option("--interface", args.interface_ip, "Address of the network interface to receive on")
+      ->capture_default_str();
+  cmd->add_option("--command-port", args.command_port, "The server's command port (0: the data port - 1)");
+  cmd->add_flag("--unicast", args.unicast, "Ask the server to send to this machine (connect + keep-alive)");
+  cmd->add_option("--natnet-version", args.natnet_version, "Bitstream to decode and ask for: 3.0, 4.1, ...");
+  cmd->add_option("--record", args.record_dir, "Record the session (raw stream and labeled) into this new folder");
+  cmd->add_option("--restream", args.restream, "Send the labeled markers and the head on as NatNet 3.0: udp://HOST:PORT");
+  cmd->add_flag("--headless", args.headless, "No window: render to --video, or not at all");
+  cmd->add_option("--video", args.video, "With --headless: an MP4 (or a folder of PNGs) of the face");
+  cmd->add_option("--video-size", args.video_size, "Size of the video")->capture_default_str();
+  cmd->add_option("--video-fps", args.video_fps, "Frame rate of the video")->capture_default_str()->check(CLI::Range(1, 240));
+  cmd->add_option("--duration", args.duration_s, "Stop after this many seconds (0: at Ctrl-C)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--stats", args.stats_path, "Write counters and latency percentiles to this JSON file on exit");
+  cmd->add_option("--delay-ms", args.delay_ms, "Show the face this much later (delayed visual feedback)")
+      ->check(CLI::Range(0.0, 10000.0));
+  cmd->callback([exit_code] { *exit_code = RunLive(args); });
+}
+
+void AddRecoverCommand(CLI::App& cli, int* exit_code) {
+  auto* cmd = cli.add_subcommand("recover", "Rebuild a session's raw.c3d and labeled.c3d from its journals");
+  static std::string dir;
+  cmd->add_option("DIR", dir, "The session folder (mimic live --record DIR)")->required();
+  cmd->callback([exit_code] {
+    int last_percent = -1;
+    auto report = WriteSessionC3d(dir, [&](double share) {
+      const int percent = int(share * 100.0);
+      if (percent / 10 != last_percent / 10) {
+        std::fprintf(stderr, "recover: %d %%\n", percent);
+        last_percent = percent;
+      }
+    });
+    if (!report.ok()) return FailureReporter("mimic recover", exit_code)(report.status());
+    std::cout << "recovered " << dir << ": " << report->ToText() << "\n";
+  });
+}
+
+}  // namespace mimic::app

@@ -1,0 +1,37 @@
+// `mimic live`, shared with `mimic demo`, which runs it against an in-process replay.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <string>
+
+namespace mimic::app {
+
+struct LiveArgs {
+  std::string natnet = "udp://127.0.0.1:1511";
+  std::string template_path;
+  std::string markerset_path;
+  std::string multicast;
+  std::string interface_ip = "0.0.0.0";
+  int command_port = 0;
+  bool unicast = false;
+  std::string natnet_version;
+  std::string record_dir;
+  std::string restream;
+  bool headless = false;
+  std::string video;  // with --headless: MP4 or a folder of PNGs
+  std::string video_size = "960x540";
+  int video_fps = 30;
+  double duration_s = 0.0;  // 0: until interrupted
+  std::string stats_path;
+  double delay_ms = 0.0;
+};
+
+// Runs the live appliance until `duration_s`, an interrupt, the window closing or `finished`
+// returning true (checked once a frame). Returns the process exit code.
+int RunLive(const LiveArgs& args, const std::function<bool()>& finished = {});
+
+// Set by SIGINT / SIGTERM while RunLive runs.
+extern std::atomic<bool> g_interrupted;
+
+}  // namespace mimic::app

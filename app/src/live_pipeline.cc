@@ -1,0 +1,603 @@
+#include "mimic/app/live_pipeline.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "mimic/app/frame_sequence.h"
+#include "mimic/app/session_recording.h"
+#include "mimic/capture/natnet_server.h"
+#include "mimic/capture/replay_source.h"
+#include "mimic/core/spsc_ring.h"
+#include "mimic/core/triple_buffer.h"
+#include "mimic/retarget/marker_set_fit.h"
+#include "retarget_render.h"
+
+namespace mimic::app {
+namespace {
+
+using capture::SteadyNowNs;
+
+// The most points a frame is prepared for without allocating; larger frames still work.
+constexpr size_t kPointsPrepared = 1024;
+constexpr size_t kDatagramPrepared = 4096;
+// How much history the delay line holds at most, in frames.
+constexpr size_t kMaxDelayFrames = 4096;
+
+// A decoded frame on its way to processing.
+struct StreamFrame {
+  MarkerFrame points;
+  double timestamp_s = 0.0;
+};
+
+// A labeled frame on its way to the recorder.
+struct LabeledRecord {
+  LabeledFrame frame;
+  double timestamp_s = 0.0;
+};
+
+std::string Fixed(double value, int decimals) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
+
+}  // namespace
+
+Status LiveOptions::Validate() const {
+  MIMIC_RETURN_IF_ERROR(natnet.Validate());
+  if (marker_template && rig == nullptr) return InvalidArgument("live: a template needs the face rig to drive");
+  if (!(delay_ms >= 0.0) || delay_ms > 10'000.0) return InvalidArgument("live: delay_ms must be 0 to 10000");
+  if (process_queue_frames < 2) return InvalidArgument("live: process_queue_frames must be >= 2");
+  if (!(record_queue_seconds >= 1.0)) return InvalidArgument("live: record_queue_seconds must be >= 1");
+  MIMIC_RETURN_IF_ERROR(tracking.Validate());
+  return retarget.Validate();
+}
+
+struct LivePipeline::Impl {
+  LiveOptions options;
+  std::unique_ptr<capture::NatNetClient> client;
+  std::optional<retarget::MarkerSet> marker_set;
+  std::optional<tracking::OnlineTracker> tracker;
+  std::unique_ptr<retarget::Retargeter> retargeter;
+  std::unique_ptr<capture::NatNetServer> restream;
+  std::string setup_text;
+
+  std::unique_ptr<SpscRing<StreamFrame>> process_ring;
+  std::unique_ptr<SpscRing<capture::NatNetDatagram>> raw_ring;
+  std::unique_ptr<SpscRing<LabeledRecord>> labeled_ring;
+  std::unique_ptr<TripleBuffer<ShownFrame>> shown;
+  std::optional<SessionRecorder> recorder;
+
+  std::atomic<bool> stop{false};
+  std::atomic<bool> receive_done{false}, process_done{false};
+  std::jthread receive_thread, process_thread, record_thread;
+  bool started = false, stopped = false;
+
+  LatencyHistogram tracked_latency, ready_latency, shown_latency;
+  std::atomic<double> fps{0.0};
+  std::atomic<int64_t> started_ns{0};
+  int64_t shown_frame_arrival_ns = 0;  // display thread
+
+  mutable std::mutex text_mutex;  // guards what follows, written rarely
+  std::string record_error, receive_error, recording_report;
+  // The client's state as the receive thread last published it (once a second and on news).
+  std::string listening, last_sender = "none yet", bitstream;
+  std::vector<std::string> diagnosis;  // when frames stopped coming
+
+  // The processing thread's reused buffers.
+  retarget::DrivenFrame driven;
+  std::vector<Eigen::Vector3d> capture_mm;
+  std::vector<uint8_t> valid;
+  std::vector<ShownFrame> delay_line;
+  size_t delay_begin = 0, delay_count = 0;
+  natnet::FrameOfData restream_frame;
+
+  void Receive(LiveCounters* counters);
+  void PublishClientStatus(const LiveCounters& counters, int64_t now_ns);
+  void Process(LiveCounters* counters);
+  void Record(LiveCounters* counters);
+  void FillShown(const tracking::OnlineFrame* tracked, const StreamFrame& in, int64_t tracked_ns, ShownFrame* out);
+  void Restream(const tracking::OnlineFrame& tracked, const StreamFrame& in);
+  void PublishDue(int64_t now_ns, bool all);
+};
+
+LivePipeline::LivePipeline() : impl_(std::make_unique<Impl>()) {}
+
+LivePipeline::~LivePipeline() { (void)Stop(); }
+
+Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) {
+  MIMIC_RETURN_IF_ERROR(options.Validate());
+  std::unique_ptr<LivePipeline> pipeline(new LivePipeline());
+  Impl& m = *pipeline->impl_;
+  m.options = std::move(options);
+  const LiveOptions& o = m.options;
+  size_t labels = 0;
+  if (o.marker_template) {
+    labels = o.marker_template->size();
+    if (o.marker_set) {
+      m.marker_set = *o.marker_set;
+    } else {
+      auto fit = retarget::FitMarkerSet(o.rig->mesh(), *o.marker_template, {}, {});
+      if (!fit.ok()) return fit.status();
+      m.setup_text += "marker set fitted from the template: " + std::to_string(fit->marker_set.markers.size()) +
+                      " markers, rms " + Fixed(fit->rms_mm, 2) + " mm to the skin\n";
+      m.marker_set = std::move(fit->marker_set);
+    }
+    auto retargeter = retarget::Retargeter::Create(*o.rig, *m.marker_set, *o.marker_template, o.retarget);
+    if (!retargeter.ok()) return retargeter.status();
+    m.retargeter = std::move(retargeter.value());
+    m.setup_text += m.retargeter->setup().ToText();
+    m.tracker.emplace(*o.marker_template, o.tracking);
+  }
+  auto client = capture::NatNetClient::Open(o.natnet);
+  if (!client.ok()) return client.status();
+  m.client = std::move(client.value());
+  if (o.restream) {
+    capture::NatNetServerOptions restream_options;
+    restream_options.destination = *o.restream;
+    restream_options.serve_commands = false;
+    restream_options.version = {3, 0, 0, 0};
+    natnet::ModelDefinitions models;
+    if (o.marker_template) {
+      models.marker_sets.push_back({"mimic", o.marker_template->Labels()});
+      natnet::RigidBodyDescription head;
+      head.name = "head";
+      head.id = 1;
+      models.rigid_bodies.push_back(head);
+    }
+    auto server = capture::NatNetServer::Open(restream_options, std::move(models));
+    if (!server.ok()) return server.status();
+    m.restream = std::move(server.value());
+  }
+
+  StreamFrame stream_prototype;
+  stream_prototype.points.points.resize(kPointsPrepared);
+  m.process_ring = std::make_unique<SpscRing<StreamFrame>>(o.process_queue_frames, stream_prototype);
+  const size_t record_slots = size_t(1000.0 * o.record_queue_seconds);
+  if (!o.record_dir.empty()) {
+    capture::NatNetDatagram datagram_prototype;
+    datagram_prototype.bytes.resize(kDatagramPrepared);
+    m.raw_ring = std::make_unique<SpscRing<capture::NatNetDatagram>>(record_slots, datagram_prototype);
+    SessionRecorderOptions recorder_options;
+    recorder_options.natnet_version = m.client->version();
+    recorder_options.version_forced = o.natnet.version.has_value();
+    recorder_options.source = o.natnet.server.ToString();
+    auto recorder = SessionRecorder::Create(
+        o.record_dir, o.marker_template ? o.marker_template->Labels() : std::vector<std::string>{}, recorder_options);
+    if (!recorder.ok()) return recorder.status();
+    m.recorder.emplace(std::move(recorder.value()));
+    if (labels > 0) {
+      LabeledRecord labeled_prototype;
+      labeled_prototype.frame.markers.resize(labels);
+      m.labeled_ring = std::make_unique<SpscRing<LabeledRecord>>(record_slots, labeled_prototype);
+    }
+  }
+
+  ShownFrame shown_prototype;
+  if (m.retargeter) {
+    const size_t vertices = m.retargeter->mesh().rest_positions_mm.size();
+    shown_prototype.positions_mm.resize(vertices);
+    shown_prototype.normals.resize(vertices);
+    shown_prototype.virtual_markers_mm.resize(labels);
+    shown_prototype.captured_mm.resize(labels);
+    shown_prototype.marker_mesh_mm.reserve(3 * m.retargeter->setup().marker_mesh.triangles.size());
+    m.capture_mm.resize(labels);
+    m.valid.resize(labels);
+  } else {
+    shown_prototype.captured_mm.reserve(kPointsPrepared);
+  }
+  m.shown = std::make_unique<TripleBuffer<ShownFrame>>(shown_prototype);
+  if (o.delay_ms > 0.0) {
+    // Room for the delay at 1,000 frames a second.
+    m.delay_line.assign(std::min(kMaxDelayFrames, size_t(o.delay_ms) + 16), shown_prototype);
+  }
+  return pipeline;
+}
+
+Status LivePipeline::Start() {
+  Impl& m = *impl_;
+  if (m.started) return FailedPrecondition("live: the pipeline runs already");
+  m.started = true;
+  m.started_ns = SteadyNowNs();
+  counters_.recording = m.recorder.has_value();
+  if (m.recorder) m.record_thread = std::jthread([this] { impl_->Record(&counters_); });
+  m.process_thread = std::jthread([this] { impl_->Process(&counters_); });
+  m.receive_thread = std::jthread([this] { impl_->Receive(&counters_); });
+  return Status::Ok();
+}
+
+void LivePipeline::Impl::Receive(LiveCounters* counters) {
+  capture::NatNetDatagram datagram;
+  datagram.bytes.reserve(65536);
+  natnet::FrameOfData frame;
+  StreamFrame decoded;
+  decoded.points.points.reserve(kPointsPrepared);
+  FrameSequence sequence;
+  int64_t second_start = SteadyNowNs(), frames_at_second = 0;
+  Status error;
+  PublishClientStatus(*counters, second_start);
+  while (!stop.load(std::memory_order_relaxed)) {
+    auto got = client->Receive(&datagram, 50);
+    const int64_t now = SteadyNowNs();
+    if (now - second_start >= 1'000'000'000) {
+      const int64_t frames_now = counters->frames.load(std::memory_order_relaxed);
+      fps.store(double(frames_now - frames_at_second) * 1e9 / double(now - second_start), std::memory_order_relaxed);
+      frames_at_second = frames_now;
+      second_start = now;
+      PublishClientStatus(*counters, now);
+    }
+    if (!got.ok()) {
+      std::lock_guard lock(text_mutex);
+      receive_error = got.status().ToString();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      continue;
+    }
+    if (!*got) continue;
+    counters->datagrams.fetch_add(1, std::memory_order_relaxed);
+    counters->bytes.fetch_add(int64_t(datagram.bytes.size()), std::memory_order_relaxed);
+    if (raw_ring) {
+      if (raw_ring->TryPush(datagram)) {
+        counters->recorded_datagrams.fetch_add(1, std::memory_order_relaxed);
+      } else {
+        counters->record_dropped.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    const auto kind = client->Handle(datagram, &frame, &error);
+    if (kind == capture::NatNetClient::Kind::kError) {
+      counters->decode_errors.fetch_add(1, std::memory_order_relaxed);
+      continue;
+    }
+    if (kind == capture::NatNetClient::Kind::kServerInfo) PublishClientStatus(*counters, now);
+    if (kind != capture::NatNetClient::Kind::kFrame) continue;
+    counters->frames.fetch_add(1, std::memory_order_relaxed);
+    counters->last_frame_arrival_ns.store(datagram.arrival_ns, std::memory_order_relaxed);
+    const FrameSequence::Kind order = sequence.Classify(frame.frame_number);
+    const FrameSequenceCounts& c = sequence.counts();
+    counters->duplicates.store(c.duplicates, std::memory_order_relaxed);
+    counters->out_of_order.store(c.out_of_order, std::memory_order_relaxed);
+    counters->missing.store(c.missing, std::memory_order_relaxed);
+    counters->restarts.store(c.restarts, std::memory_order_relaxed);
+    // The face moves forward in time only: a duplicate or a frame overtaken by a later one is
+    // recorded (above) but not tracked.
+    if (order == FrameSequence::Kind::kDuplicate || order == FrameSequence::Kind::kOutOfOrder) continue;
+    FramePoints(frame, client->version(), &decoded.points);
+    decoded.points.arrival_time_ns = datagram.arrival_ns;
+    decoded.points.capture_time_ns = int64_t(frame.timestamp_s * 1e9);
+    decoded.timestamp_s = frame.timestamp_s;
+    counters->last_points.store(int64_t(decoded.points.points.size()), std::memory_order_relaxed);
+    if (!process_ring->TryPush(decoded)) counters->dropped.fetch_add(1, std::memory_order_relaxed);
+  }
+  receive_done = true;
+}
+
+void LivePipeline::Impl::PublishClientStatus(const LiveCounters& counters, int64_t now_ns) {
+  const int64_t last = counters.last_frame_arrival_ns.load(std::memory_order_relaxed);
+  const double silent_s = double(now_ns - (last != 0 ? last : started_ns.load())) * 1e-9;
+  std::vector<std::string> lines;
+  if (silent_s > 2.0) lines = client->Diagnose(silent_s);
+  std::lock_guard lock(text_mutex);
+  listening = client->Describe();
+  if (client->last_sender()) last_sender = capture::AddressToString(*client->last_sender());
+  bitstream = client->version().ToString() + (client->version_confirmed() ? "" : " (assumed)");
+  diagnosis = std::move(lines);
+}
+
+void LivePipeline::Impl::FillShown(const tracking::OnlineFrame* tracked,
+                                   const StreamFrame& in,
+                                   int64_t tracked_ns,
+                                   ShownFrame* out) {
+  out->frame_number = in.points.frame_number;
+  out->arrival_ns = in.points.arrival_time_ns;
+  out->tracked_ns = tracked_ns;
+  out->points = int(in.points.points.size());
+  if (tracked == nullptr) {
+    out->captured_mm.clear();
+    for (const MarkerPoint& p : in.points.points) out->captured_mm.push_back(p.position_mm.cast<float>());
+    out->ready_ns = SteadyNowNs();
+    return;
+  }
+  out->labeled = 0;
+  for (size_t i = 0; i < capture_mm.size(); ++i) {
+    const MarkerPoint& p = tracked->labeled.markers[i];
+    valid[i] = p.valid && p.position_mm.allFinite();
+    capture_mm[i] = valid[i] ? p.position_mm : Eigen::Vector3d::Zero();
+    out->labeled += valid[i];
+  }
+  out->acquired = tracked->acquired;
+  out->head_valid = tracked->head_valid;
+  retargeter->Drive(capture_mm, valid, &driven);
+  out->positions_mm = driven.state.positions_mm;
+  face::ComputeVertexNormals(out->positions_mm, retargeter->mesh().triangles, &out->normals);
+  out->virtual_markers_mm = driven.virtual_markers_mm;
+  out->muscle_positions_mm = driven.state.muscle_positions_mm;
+  CapturedToModel(*retargeter, driven, capture_mm, valid, &out->captured_mm);
+  out->marker_mesh_mm.clear();
+  for (const auto& t : retargeter->setup().marker_mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const Eigen::Vector3f& a = out->captured_mm[t[e]];
+      const Eigen::Vector3f& b = out->captured_mm[t[(e + 1) % 3]];
+      // Each shared edge once: from its lower index.
+      if (t[e] < t[(e + 1) % 3] && a.allFinite() && b.allFinite()) out->marker_mesh_mm.push_back({a, b});
+    }
+  }
+  out->filled = driven.filled_markers;
+  out->held = driven.held;
+  out->ready_ns = SteadyNowNs();
+}
+
+void LivePipeline::Impl::Restream(const tracking::OnlineFrame& tracked, const StreamFrame& in) {
+  natnet::FrameOfData& f = restream_frame;
+  f.frame_number = int32_t(in.points.frame_number);
+  f.timestamp_s = in.timestamp_s;
+  f.labeled_markers.clear();
+  for (size_t i = 0; i < tracked.labeled.markers.size(); ++i) {
+    const MarkerPoint& p = tracked.labeled.markers[i];
+    if (!p.valid || !p.position_mm.allFinite()) continue;
+    natnet::LabeledMarker m;
+    m.id = int32_t((1u << 16) | uint32_t(i + 1));  // model 1 (the face), member = template row + 1
+    m.position_m = (p.position_mm * 1e-3).cast<float>();
+    m.residual_m = float(std::max(p.residual_mm, 0.0) * 1e-3);
+    m.flags = natnet::kHasModel | (p.residual_mm == 0.0 ? natnet::kModelSolved : natnet::kPointCloudSolved);
+    f.labeled_markers.push_back(m);
+  }
+  f.rigid_bodies.resize(1);
+  natnet::RigidBody& head = f.rigid_bodies[0];
+  head.id = 1;
+  head.tracked = tracked.head_valid;
+  head.position_m = (tracked.head.translation * 1e-3).cast<float>();
+  const Eigen::Quaterniond& q = tracked.head.rotation;
+  head.orientation_xyzw = Eigen::Vector4f(float(q.x()), float(q.y()), float(q.z()), float(q.w()));
+  const uint64_t now = uint64_t(SteadyNowNs());
+  f.mid_exposure_ticks = f.data_received_ticks = uint64_t(in.points.arrival_time_ns);
+  f.transmit_ticks = now;
+  (void)restream->Send(&f);  // counted by the server; the face goes on
+}
+
+void LivePipeline::Impl::PublishDue(int64_t now_ns, bool all) {
+  const int64_t delay_ns = int64_t(options.delay_ms * 1e6);
+  while (delay_count > 0) {
+    ShownFrame& oldest = delay_line[delay_begin];
+    if (!all && oldest.arrival_ns + delay_ns > now_ns) break;
+    std::swap(shown->back(), oldest);
+    shown->Publish();
+    delay_begin = (delay_begin + 1) % delay_line.size();
+    --delay_count;
+  }
+}
+
+void LivePipeline::Impl::Process(LiveCounters* counters) {
+  StreamFrame in;
+  in.points.points.reserve(kPointsPrepared);
+  LabeledRecord record;
+  if (options.marker_template) record.frame.markers.resize(options.marker_template->size());
+  while (true) {
+    if (!process_ring->TryPop(&in)) {
+      if (receive_done.load() && process_ring->size() == 0) break;
+      if (!delay_line.empty()) PublishDue(SteadyNowNs(), false);
+      std::this_thread::sleep_for(std::chrono::microseconds(100));
+      continue;
+    }
+    const tracking::OnlineFrame* tracked = nullptr;
+    int64_t tracked_ns = 0;
+    if (tracker) {
+      tracked = &tracker->Process(in.points);
+      tracked_ns = SteadyNowNs();
+      tracked_latency.Add(tracked_ns - in.points.arrival_time_ns);
+      counters->acquired.store(tracked->acquired, std::memory_order_relaxed);
+      counters->acquisitions.store(tracker->stats().acquisitions, std::memory_order_relaxed);
+      if (labeled_ring) {
+        record.frame.frame_number = in.points.frame_number;
+        record.frame.capture_time_ns = in.points.capture_time_ns;
+        record.frame.arrival_time_ns = in.points.arrival_time_ns;
+        std::copy(tracked->labeled.markers.begin(), tracked->labeled.markers.end(), record.frame.markers.begin());
+        record.timestamp_s = in.timestamp_s;
+        if (labeled_ring->TryPush(record)) {
+          counters->recorded_frames.fetch_add(1, std::memory_order_relaxed);
+        } else {
+          counters->record_dropped.fetch_add(1, std::memory_order_relaxed);
+        }
+      }
+      if (restream) Restream(*tracked, in);
+    }
+    if (delay_line.empty()) {
+      FillShown(tracked, in, tracked_ns, &shown->back());
+      ready_latency.Add(shown->back().ready_ns - in.points.arrival_time_ns);
+      shown->Publish();
+    } else {
+      if (delay_count == delay_line.size()) PublishDue(0, true);  // the line is full: show what is oldest now
+      ShownFrame& slot = delay_line[(delay_begin + delay_count) % delay_line.size()];
+      FillShown(tracked, in, tracked_ns, &slot);
+      ready_latency.Add(slot.ready_ns - in.points.arrival_time_ns);
+      ++delay_count;
+      PublishDue(SteadyNowNs(), false);
+    }
+    counters->processed.fetch_add(1, std::memory_order_relaxed);
+    counters->last_labeled.store(tracked ? int64_t(std::count(valid.begin(), valid.end(), 1)) : 0,
+                                 std::memory_order_relaxed);
+  }
+  if (!delay_line.empty()) PublishDue(0, true);
+  process_done = true;
+}
+
+void LivePipeline::Impl::Record(LiveCounters* counters) {
+  capture::NatNetDatagram datagram;
+  datagram.bytes.reserve(65536);
+  LabeledRecord labeled;
+  if (options.marker_template) labeled.frame.markers.resize(options.marker_template->size());
+  bool failed = false;
+  auto check = [&](Status status) {
+    if (status.ok() || failed) return;
+    // Loudly, once; the face goes on, and the queues keep draining so nothing upstream waits.
+    failed = true;
+    counters->recording_failed = true;
+    counters->recording = false;
+    std::fprintf(stderr, "mimic live: RECORDING STOPPED: %s\n", status.ToString().c_str());
+    std::lock_guard lock(text_mutex);
+    record_error = status.ToString();
+  };
+  while (true) {
+    bool any = false;
+    while (raw_ring->TryPop(&datagram)) {
+      any = true;
+      if (!failed) check(recorder->AppendDatagram(datagram));
+    }
+    while (labeled_ring && labeled_ring->TryPop(&labeled)) {
+      any = true;
+      if (!failed) check(recorder->AppendLabeled(labeled.frame, labeled.timestamp_s));
+    }
+    if (!failed) check(recorder->FlushIfDue());
+    if (!any) {
+      if (receive_done.load() && process_done.load() && raw_ring->size() == 0 &&
+          (!labeled_ring || labeled_ring->size() == 0)) {
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  }
+  if (!failed) check(recorder->Close());
+}
+
+Status LivePipeline::Stop() {
+  Impl& m = *impl_;
+  if (!m.started || m.stopped) return Status::Ok();
+  m.stopped = true;
+  m.stop = true;
+  if (m.receive_thread.joinable()) m.receive_thread.join();
+  if (m.process_thread.joinable()) m.process_thread.join();
+  if (m.record_thread.joinable()) m.record_thread.join();
+  if (!m.recorder) return Status::Ok();
+  counters_.recording = false;
+  {
+    std::lock_guard lock(m.text_mutex);
+    if (!m.record_error.empty()) return DataLoss("recording stopped during the session: " + m.record_error);
+  }
+  auto report = WriteSessionC3d(m.options.record_dir);
+  if (!report.ok()) return report.status();
+  std::lock_guard lock(m.text_mutex);
+  m.recording_report = report->ToText();
+  return Status::Ok();
+}
+
+bool LivePipeline::UpdateShown() { return impl_->shown->Update(); }
+const ShownFrame& LivePipeline::shown() const { return impl_->shown->front(); }
+
+void LivePipeline::MarkShown(int64_t shown_ns) {
+  const ShownFrame& frame = impl_->shown->front();
+  if (frame.arrival_ns == 0 || frame.arrival_ns == impl_->shown_frame_arrival_ns) return;
+  impl_->shown_frame_arrival_ns = frame.arrival_ns;
+  impl_->shown_latency.Add(shown_ns - frame.arrival_ns - int64_t(impl_->options.delay_ms * 1e6));
+  counters_.shown.fetch_add(1, std::memory_order_relaxed);
+}
+
+LatencySummary LivePipeline::Latencies() const {
+  return {Summarize(impl_->tracked_latency), Summarize(impl_->ready_latency), Summarize(impl_->shown_latency)};
+}
+
+int64_t LivePipeline::frames_late() const { return impl_->shown->replaced(); }
+double LivePipeline::frames_per_second() const { return impl_->fps.load(std::memory_order_relaxed); }
+const retarget::Retargeter* LivePipeline::retargeter() const { return impl_->retargeter.get(); }
+const face::FaceMesh* LivePipeline::mesh() const {
+  return impl_->retargeter ? &impl_->retargeter->mesh() : nullptr;
+}
+std::string LivePipeline::setup_text() const { return impl_->setup_text; }
+std::string LivePipeline::recording_text() const {
+  std::lock_guard lock(impl_->text_mutex);
+  return impl_->recording_report;
+}
+
+std::vector<std::string> LivePipeline::Problems() const {
+  const Impl& m = *impl_;
+  std::vector<std::string> problems;
+  {
+    std::lock_guard lock(m.text_mutex);
+    problems = m.diagnosis;
+    if (!m.receive_error.empty()) problems.push_back("receiving: " + m.receive_error);
+    if (counters_.recording_failed.load()) problems.push_back("RECORDING STOPPED: " + m.record_error);
+  }
+  if (counters_.record_dropped.load() > 0) {
+    problems.push_back("the recorder fell behind: " + std::to_string(counters_.record_dropped.load()) +
+                       " datagrams or frames are not in the record");
+  }
+  if (m.tracker && counters_.frames.load() > 0 && !counters_.acquired.load()) {
+    problems.push_back("tracking lost: looking for the template's markers (" +
+                       std::to_string(counters_.last_points.load()) + " points in the last frame)");
+  }
+  return problems;
+}
+
+std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() const {
+  const Impl& m = *impl_;
+  const LiveCounters& c = counters_;
+  const LatencySummary latency = Latencies();
+  std::vector<std::pair<std::string, std::string>> lines;
+  lines.emplace_back("source", m.options.natnet.server.ToString());
+  {
+    std::lock_guard lock(m.text_mutex);
+    lines.emplace_back("listening", m.listening);
+    lines.emplace_back("last sender", m.last_sender);
+    lines.emplace_back("bitstream", m.bitstream);
+  }
+  lines.emplace_back("rate", Fixed(frames_per_second(), 1) + " frames/s");
+  lines.emplace_back("datagrams", std::to_string(c.datagrams.load()) + " (" + std::to_string(c.decode_errors.load()) +
+                                      " undecodable)");
+  lines.emplace_back("markers", std::to_string(c.last_points.load()) + " seen, " + std::to_string(c.last_labeled.load()) +
+                                    " labeled" + (m.tracker ? (c.acquired.load() ? "" : " (searching)") : ""));
+  lines.emplace_back("frames", std::to_string(c.frames.load()) + " received, " + std::to_string(c.missing.load()) +
+                                   " never came, " + std::to_string(c.dropped.load()) + " dropped, " +
+                                   std::to_string(c.out_of_order.load()) + " out of order, " +
+                                   std::to_string(c.duplicates.load()) + " duplicates");
+  lines.emplace_back("latency", "ready p50 " + Fixed(latency.ready.p50_ms, 2) + " / p99 " + Fixed(latency.ready.p99_ms, 2) +
+                                    " ms, shown p99 " + Fixed(latency.shown.p99_ms, 1) + " ms");
+  std::string recording = "off";
+  if (m.recorder) {
+    recording = c.recording_failed.load() ? "FAILED" : (c.recording.load() ? "recording " : "stopped ");
+    recording += "to " + m.options.record_dir.string() + ": " + std::to_string(c.recorded_datagrams.load()) + " datagrams";
+  }
+  lines.emplace_back("recording", recording);
+  return lines;
+}
+
+std::string LivePipeline::ToJson() const {
+  const LiveCounters& c = counters_;
+  const LatencySummary latency = Latencies();
+  auto stage = [](const StageLatency& s) {
+    return nlohmann::json{{"count", s.count}, {"p50_ms", s.p50_ms}, {"p90_ms", s.p90_ms}, {"p99_ms", s.p99_ms},
+                          {"max_ms", s.max_ms}};
+  };
+  nlohmann::json j = {
+      {"source", impl_->options.natnet.server.ToString()},
+      {"bitstream", [&] {
+         std::lock_guard lock(impl_->text_mutex);
+         return impl_->bitstream;
+       }()},
+      {"packets", c.datagrams.load()},
+      {"bytes", c.bytes.load()},
+      {"frames", c.frames.load()},
+      {"decode_errors", c.decode_errors.load()},
+      {"dropped", c.dropped.load()},
+      {"late", frames_late()},
+      {"out_of_order", c.out_of_order.load()},
+      {"duplicates", c.duplicates.load()},
+      {"missing", c.missing.load()},
+      {"restarts", c.restarts.load()},
+      {"processed", c.processed.load()},
+      {"shown", c.shown.load()},
+      {"acquisitions", c.acquisitions.load()},
+      {"recorded_datagrams", c.recorded_datagrams.load()},
+      {"recorded_frames", c.recorded_frames.load()},
+      {"record_dropped", c.record_dropped.load()},
+      {"recording_failed", c.recording_failed.load()},
+      {"latency_ms",
+       {{"receive_to_tracked", stage(latency.tracked)},
+        {"receive_to_retargeted", stage(latency.ready)},
+        {"receive_to_shown", stage(latency.shown)}}},
+  };
+  return j.dump(2);
+}
+
+}  // namespace mimic::app
