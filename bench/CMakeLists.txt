@@ -5,3 +5,10 @@ target_compile_options(mimic_bench PRIVATE ${MIMIC_WARNING_FLAGS})
 target_compile_definitions(mimic_bench PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 target_link_libraries(mimic_bench PRIVATE mimic::capture mimic::face mimic::viewer mimic::tracking mimic::retarget mimic::app benchmark::benchmark)
 target_include_directories(mimic_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+
+# The live pipeline end to end over loopback UDP (its threads, queues and sockets): figures printed
+# as tables, not Google Benchmark.
+find_package(Threads REQUIRED)
+add_executable(mimic_live_bench live_bench.cc)
+target_compile_options(mimic_live_bench PRIVATE ${MIMIC_WARNING_FLAGS})
+target_link_libraries(mimic_live_bench PRIVATE mimic_app_render mimic::capture Threads::Threads)

@@ -48,9 +48,11 @@ int RunDemo(const DemoArgs& args) {
     return 1;
   };
   const std::filesystem::path takes = AssetDir() / "takes";
-  const std::filesystem::path take = args.take.empty() ? takes / "facial-sing.c3d" : std::filesystem::path(args.take);
+  const std::filesystem::path take =
+      args.take.empty() ? takes / "facial-sing.c3d" : std::filesystem::path(args.take);
   std::string template_path = args.template_path;
-  if (template_path.empty() && args.take.empty()) template_path = (takes / "facial-sing.template.csv").string();
+  if (template_path.empty() && args.take.empty())
+    template_path = (takes / "facial-sing.template.csv").string();
   auto data_port = FreePort();
   if (!data_port.ok()) return fail(data_port.status());
   auto command_port = FreePort();
@@ -70,7 +72,8 @@ int RunDemo(const DemoArgs& args) {
   if (ec) return fail(IoError(out.string() + ": cannot create: " + ec.message()));
   std::filesystem::remove(out / "demo.mp4", ec);
 
-  std::cout << "mimic demo: " << take.string() << " streamed as NatNet over loopback (" << live.natnet << ")\n";
+  std::cout << "mimic demo: " << take.string() << " streamed as NatNet over loopback (" << live.natnet
+            << ")\n";
   NatNetReplayOptions replay;
   replay.server.destination = {"127.0.0.1", *data_port};
   replay.server.local_ip = "127.0.0.1";
@@ -112,12 +115,15 @@ int RunDemo(const DemoArgs& args) {
 
 void AddDemoCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand(
-      "demo", "Replay the bundled facial take as a NatNet stream into the live appliance, record it, show the face");
+      "demo",
+      "Replay the bundled facial take as a NatNet stream into the live appliance, record it, show the face");
   static DemoArgs args;
   cmd->add_option("--take", args.take, "C3D take to replay instead of the bundled one");
-  cmd->add_option("--template", args.template_path, "Template of that take (without one only points are shown)");
+  cmd->add_option(
+      "--template", args.template_path, "Template of that take (without one only points are shown)");
   cmd->add_option("--speed", args.speed, "Playback speed: 1 real time")->check(CLI::PositiveNumber);
-  cmd->add_option("--out", args.out, "Folder for the session, demo.mp4 and stats.json")->capture_default_str();
+  cmd->add_option("--out", args.out, "Folder for the session, demo.mp4 and stats.json")
+      ->capture_default_str();
   cmd->add_flag("--headless", args.headless, "No window even with a display: write demo.mp4");
   cmd->add_flag("--no-video", args.no_video, "Headless without demo.mp4 (the stats only)");
   cmd->callback([exit_code] { *exit_code = RunDemo(args); });

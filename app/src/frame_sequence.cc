@@ -6,7 +6,7 @@ namespace mimic::app {
 
 FrameSequence::Kind FrameSequence::Classify(int64_t frame_number) {
   ++counts_.received;
-  if (!started_ || frame_number < newest_ - kReorderWindow + 1) {
+  if (!started_ || frame_number < newest_ - kMaxLateFrames) {
     const bool restart = started_;
     started_ = true;
     seen_.reset();

@@ -10,7 +10,8 @@ void LatencyHistogram::Add(int64_t latency_ns) {
   const size_t bin = std::min<size_t>(size_t(latency_ns / kBinNs), kBins);
   bins_[bin].fetch_add(1, std::memory_order_relaxed);
   count_.fetch_add(1, std::memory_order_relaxed);
-  if (latency_ns > max_ns_.load(std::memory_order_relaxed)) max_ns_.store(latency_ns, std::memory_order_relaxed);
+  if (latency_ns > max_ns_.load(std::memory_order_relaxed))
+    max_ns_.store(latency_ns, std::memory_order_relaxed);
 }
 
 double LatencyHistogram::QuantileMs(double q) const {
@@ -26,7 +27,10 @@ double LatencyHistogram::QuantileMs(double q) const {
 }
 
 StageLatency Summarize(const LatencyHistogram& histogram) {
-  return {histogram.count(), histogram.QuantileMs(0.5), histogram.QuantileMs(0.9), histogram.QuantileMs(0.99),
+  return {histogram.count(),
+          histogram.QuantileMs(0.5),
+          histogram.QuantileMs(0.9),
+          histogram.QuantileMs(0.99),
           histogram.MaxMs()};
 }
 

@@ -44,7 +44,8 @@ class TomlOrJsonConfig : public CLI::ConfigTOML {
       return CLI::ConfigTOML::from_config(toml);
     }
     const auto json = nlohmann::json::parse(content, nullptr, false);
-    if (json.is_discarded() || !json.is_object()) throw CLI::ParseError("the config file is not a JSON object", 2);
+    if (json.is_discarded() || !json.is_object())
+      throw CLI::ParseError("the config file is not a JSON object", 2);
     std::vector<CLI::ConfigItem> parsed;
     for (const auto& [key, value] : json.items()) {
       CLI::ConfigItem item;
@@ -79,7 +80,8 @@ Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* fac
   options.natnet.multicast_group = args.multicast;
   options.natnet.interface_ip = args.interface_ip;
   options.natnet.unicast = args.unicast;
-  if (args.command_port < 0 || args.command_port > 65535) return InvalidArgument("--command-port: 0 to 65535");
+  if (args.command_port < 0 || args.command_port > 65535)
+    return InvalidArgument("--command-port: 0 to 65535");
   options.natnet.command_port = uint16_t(args.command_port);
   if (!args.natnet_version.empty()) {
     auto version = natnet::ParseVersion(args.natnet_version);
@@ -144,14 +146,23 @@ std::string HealthLine(const LivePipeline& pipeline, double t_s) {
   const LiveCounters& c = pipeline.counters();
   const LatencySummary latency = pipeline.Latencies();
   char text[512];
-  std::snprintf(text, sizeof text,
-                "live  t=%6.1fs  fps %6.1f  frames %lld  markers %lld seen / %lld labeled  never came %lld  dropped "
-                "%lld  late %lld  ready p50 %.3f p99 %.3f ms  shown p99 %.1f ms%s",
-                t_s, pipeline.frames_per_second(), (long long)c.frames.load(), (long long)c.last_points.load(),
-                (long long)c.last_labeled.load(), (long long)c.missing.load(), (long long)c.dropped.load(),
-                (long long)pipeline.frames_late(), latency.ready.p50_ms, latency.ready.p99_ms,
-                latency.shown.p99_ms,
-                c.recording.load() ? "  REC" : (c.recording_failed.load() ? "  RECORDING FAILED" : ""));
+  std::snprintf(
+      text,
+      sizeof text,
+      "live  t=%6.1fs  fps %6.1f  frames %lld  markers %lld seen / %lld labeled  never came %lld  dropped "
+      "%lld  late %lld  ready p50 %.3f p99 %.3f ms  shown p99 %.1f ms%s",
+      t_s,
+      pipeline.frames_per_second(),
+      (long long)c.frames.load(),
+      (long long)c.last_points.load(),
+      (long long)c.last_labeled.load(),
+      (long long)c.missing.load(),
+      (long long)c.dropped.load(),
+      (long long)pipeline.frames_late(),
+      latency.ready.p50_ms,
+      latency.ready.p99_ms,
+      latency.shown.p99_ms,
+      c.recording.load() ? "  REC" : (c.recording_failed.load() ? "  RECORDING FAILED" : ""));
   return text;
 }
 
@@ -195,7 +206,9 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
   if (Status started = pipeline.Start(); !started.ok()) return fail(started);
 
   const auto start = std::chrono::steady_clock::now();
-  auto elapsed_s = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  auto elapsed_s = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  };
   auto done = [&] {
     return g_interrupted.load() || (args.duration_s > 0.0 && elapsed_s() >= args.duration_s) ||
            (finished && finished());
@@ -277,7 +290,8 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
       if (!camera) {
         const Eigen::AlignedBox3f box = ShownBox(pipeline, shown);
         if (!box.isEmpty()) {
-          auto framing = viewer::Camera::Framing(box, viewer::View::kFront, float(size->first) / float(size->second));
+          auto framing =
+              viewer::Camera::Framing(box, viewer::View::kFront, float(size->first) / float(size->second));
           if (framing.ok()) camera = *framing;
         }
       }
@@ -301,7 +315,8 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
       report();
     }
     if (Status closed = (*sink)->Close(); !closed.ok()) exit_code = fail(closed);
-    std::cout << "video: " << args.video << " (" << video_frames << " frames at " << args.video_fps << " fps)\n";
+    std::cout << "video: " << args.video << " (" << video_frames << " frames at " << args.video_fps
+              << " fps)\n";
   } else if (!windowed) {
     while (!done()) {
       if (pipeline.UpdateShown()) pipeline.MarkShown(capture::SteadyNowNs());
@@ -330,28 +345,38 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
 }
 
 void AddLiveCommand(CLI::App& cli, int* exit_code) {
-  auto* cmd = cli.add_subcommand("live", "Receive a NatNet marker stream, track, retarget and show the face live");
+  auto* cmd =
+      cli.add_subcommand("live", "Receive a NatNet marker stream, track, retarget and show the face live");
   static LiveArgs args;
   cmd->config_formatter(std::make_shared<TomlOrJsonConfig>());
-  cmd->set_config("--config", "", "Options from a TOML or JSON file (keys as the long flags); flags override it");
+  cmd->set_config(
+      "--config", "", "Options from a TOML or JSON file (keys as the long flags); flags override it");
   cmd->add_option("--natnet", args.natnet, "The server: udp://HOST:DATA_PORT")->capture_default_str();
-  cmd->add_option("--template", args.template_path, "The actor's neutral markers (template.csv) to label and drive");
-  cmd->add_option("--markerset", args.markerset_path, "Marker set (markerset.json); fitted from the template if left out");
+  cmd->add_option(
+      "--template", args.template_path, "The actor's neutral markers (template.csv) to label and drive");
+  cmd->add_option("--markerset",
+                  args.markerset_path,
+                  "Marker set (markerset.json); fitted from the template if left out");
   cmd->add_option("--multicast", args.multicast, "Join this multicast group (Motive: 239.255.42.99)");
   cmd->add_option("--interface", args.interface_ip, "Address of the network interface to receive on")
       ->capture_default_str();
   cmd->add_option("--command-port", args.command_port, "The server's command port (0: the data port - 1)");
   cmd->add_flag("--unicast", args.unicast, "Ask the server to send to this machine (connect + keep-alive)");
   cmd->add_option("--natnet-version", args.natnet_version, "Bitstream to decode and ask for: 3.0, 4.1, ...");
-  cmd->add_option("--record", args.record_dir, "Record the session (raw stream and labeled) into this new folder");
-  cmd->add_option("--restream", args.restream, "Send the labeled markers and the head on as NatNet 3.0: udp://HOST:PORT");
+  cmd->add_option(
+      "--record", args.record_dir, "Record the session (raw stream and labeled) into this new folder");
+  cmd->add_option(
+      "--restream", args.restream, "Send the labeled markers and the head on as NatNet 3.0: udp://HOST:PORT");
   cmd->add_flag("--headless", args.headless, "No window: render to --video, or not at all");
   cmd->add_option("--video", args.video, "With --headless: an MP4 (or a folder of PNGs) of the face");
   cmd->add_option("--video-size", args.video_size, "Size of the video")->capture_default_str();
-  cmd->add_option("--video-fps", args.video_fps, "Frame rate of the video")->capture_default_str()->check(CLI::Range(1, 240));
+  cmd->add_option("--video-fps", args.video_fps, "Frame rate of the video")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 240));
   cmd->add_option("--duration", args.duration_s, "Stop after this many seconds (0: at Ctrl-C)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--stats", args.stats_path, "Write counters and latency percentiles to this JSON file on exit");
+  cmd->add_option(
+      "--stats", args.stats_path, "Write counters and latency percentiles to this JSON file on exit");
   cmd->add_option("--delay-ms", args.delay_ms, "Show the face this much later (delayed visual feedback)")
       ->check(CLI::Range(0.0, 10000.0));
   cmd->callback([exit_code] { *exit_code = RunLive(args); });

@@ -50,7 +50,8 @@ std::string Fixed(double value, int decimals) {
 
 Status LiveOptions::Validate() const {
   MIMIC_RETURN_IF_ERROR(natnet.Validate());
-  if (marker_template && rig == nullptr) return InvalidArgument("live: a template needs the face rig to drive");
+  if (marker_template && rig == nullptr)
+    return InvalidArgument("live: a template needs the face rig to drive");
   if (!(delay_ms >= 0.0) || delay_ms > 10'000.0) return InvalidArgument("live: delay_ms must be 0 to 10000");
   if (process_queue_frames < 2) return InvalidArgument("live: process_queue_frames must be >= 2");
   if (!(record_queue_seconds >= 1.0)) return InvalidArgument("live: record_queue_seconds must be >= 1");
@@ -74,6 +75,8 @@ struct LivePipeline::Impl {
   std::optional<SessionRecorder> recorder;
 
   std::atomic<bool> stop{false};
+  // Bumped with every frame queued for processing: the processing thread sleeps on it.
+  std::atomic<uint32_t> process_wake{0};
   std::atomic<bool> receive_done{false}, process_done{false};
   std::jthread receive_thread, process_thread, record_thread;
   bool started = false, stopped = false;
@@ -101,7 +104,10 @@ struct LivePipeline::Impl {
   void PublishClientStatus(const LiveCounters& counters, int64_t now_ns);
   void Process(LiveCounters* counters);
   void Record(LiveCounters* counters);
-  void FillShown(const tracking::OnlineFrame* tracked, const StreamFrame& in, int64_t tracked_ns, ShownFrame* out);
+  void FillShown(const tracking::OnlineFrame* tracked,
+                 const StreamFrame& in,
+                 int64_t tracked_ns,
+                 ShownFrame* out);
   void Restream(const tracking::OnlineFrame& tracked, const StreamFrame& in);
   void PublishDue(int64_t now_ns, bool all);
 };
@@ -124,8 +130,9 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
     } else {
       auto fit = retarget::FitMarkerSet(o.rig->mesh(), *o.marker_template, {}, {});
       if (!fit.ok()) return fit.status();
-      m.setup_text += "marker set fitted from the template: " + std::to_string(fit->marker_set.markers.size()) +
-                      " markers, rms " + Fixed(fit->rms_mm, 2) + " mm to the skin\n";
+      m.setup_text +=
+          "marker set fitted from the template: " + std::to_string(fit->marker_set.markers.size()) +
+          " markers, rms " + Fixed(fit->rms_mm, 2) + " mm to the skin\n";
       m.marker_set = std::move(fit->marker_set);
     }
     auto retargeter = retarget::Retargeter::Create(*o.rig, *m.marker_set, *o.marker_template, o.retarget);
@@ -137,6 +144,8 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
   auto client = capture::NatNetClient::Open(o.natnet);
   if (!client.ok()) return client.status();
   m.client = std::move(client.value());
+  m.listening = m.client->Describe();
+  m.bitstream = m.client->version().ToString() + (m.client->version_confirmed() ? "" : " (assumed)");
   if (o.restream) {
     capture::NatNetServerOptions restream_options;
     restream_options.destination = *o.restream;
@@ -167,8 +176,10 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
     recorder_options.natnet_version = m.client->version();
     recorder_options.version_forced = o.natnet.version.has_value();
     recorder_options.source = o.natnet.server.ToString();
-    auto recorder = SessionRecorder::Create(
-        o.record_dir, o.marker_template ? o.marker_template->Labels() : std::vector<std::string>{}, recorder_options);
+    auto recorder =
+        SessionRecorder::Create(o.record_dir,
+                                o.marker_template ? o.marker_template->Labels() : std::vector<std::string>{},
+                                recorder_options);
     if (!recorder.ok()) return recorder.status();
     m.recorder.emplace(std::move(recorder.value()));
     if (labels > 0) {
@@ -226,7 +237,8 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
     const int64_t now = SteadyNowNs();
     if (now - second_start >= 1'000'000'000) {
       const int64_t frames_now = counters->frames.load(std::memory_order_relaxed);
-      fps.store(double(frames_now - frames_at_second) * 1e9 / double(now - second_start), std::memory_order_relaxed);
+      fps.store(double(frames_now - frames_at_second) * 1e9 / double(now - second_start),
+                std::memory_order_relaxed);
       frames_at_second = frames_now;
       second_start = now;
       PublishClientStatus(*counters, now);
@@ -270,9 +282,16 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
     decoded.points.capture_time_ns = int64_t(frame.timestamp_s * 1e9);
     decoded.timestamp_s = frame.timestamp_s;
     counters->last_points.store(int64_t(decoded.points.points.size()), std::memory_order_relaxed);
-    if (!process_ring->TryPush(decoded)) counters->dropped.fetch_add(1, std::memory_order_relaxed);
+    if (process_ring->TryPush(decoded)) {
+      process_wake.fetch_add(1, std::memory_order_release);
+      process_wake.notify_one();
+    } else {
+      counters->dropped.fetch_add(1, std::memory_order_relaxed);
+    }
   }
   receive_done = true;
+  process_wake.fetch_add(1, std::memory_order_release);
+  process_wake.notify_one();
 }
 
 void LivePipeline::Impl::PublishClientStatus(const LiveCounters& counters, int64_t now_ns) {
@@ -376,10 +395,16 @@ void LivePipeline::Impl::Process(LiveCounters* counters) {
   LabeledRecord record;
   if (options.marker_template) record.frame.markers.resize(options.marker_template->size());
   while (true) {
+    const uint32_t wake = process_wake.load(std::memory_order_acquire);
     if (!process_ring->TryPop(&in)) {
       if (receive_done.load() && process_ring->size() == 0) break;
-      if (!delay_line.empty()) PublishDue(SteadyNowNs(), false);
-      std::this_thread::sleep_for(std::chrono::microseconds(100));
+      if (delay_line.empty()) {
+        // Woken by the next frame at once, without polling.
+        process_wake.wait(wake, std::memory_order_acquire);
+      } else {
+        PublishDue(SteadyNowNs(), false);
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+      }
       continue;
     }
     const tracking::OnlineFrame* tracked = nullptr;
@@ -394,7 +419,8 @@ void LivePipeline::Impl::Process(LiveCounters* counters) {
         record.frame.frame_number = in.points.frame_number;
         record.frame.capture_time_ns = in.points.capture_time_ns;
         record.frame.arrival_time_ns = in.points.arrival_time_ns;
-        std::copy(tracked->labeled.markers.begin(), tracked->labeled.markers.end(), record.frame.markers.begin());
+        std::copy(
+            tracked->labeled.markers.begin(), tracked->labeled.markers.end(), record.frame.markers.begin());
         record.timestamp_s = in.timestamp_s;
         if (labeled_ring->TryPush(record)) {
           counters->recorded_frames.fetch_add(1, std::memory_order_relaxed);
@@ -495,7 +521,8 @@ void LivePipeline::MarkShown(int64_t shown_ns) {
 }
 
 LatencySummary LivePipeline::Latencies() const {
-  return {Summarize(impl_->tracked_latency), Summarize(impl_->ready_latency), Summarize(impl_->shown_latency)};
+  return {
+      Summarize(impl_->tracked_latency), Summarize(impl_->ready_latency), Summarize(impl_->shown_latency)};
 }
 
 int64_t LivePipeline::frames_late() const { return impl_->shown->replaced(); }
@@ -543,20 +570,27 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
     lines.emplace_back("bitstream", m.bitstream);
   }
   lines.emplace_back("rate", Fixed(frames_per_second(), 1) + " frames/s");
-  lines.emplace_back("datagrams", std::to_string(c.datagrams.load()) + " (" + std::to_string(c.decode_errors.load()) +
-                                      " undecodable)");
-  lines.emplace_back("markers", std::to_string(c.last_points.load()) + " seen, " + std::to_string(c.last_labeled.load()) +
-                                    " labeled" + (m.tracker ? (c.acquired.load() ? "" : " (searching)") : ""));
-  lines.emplace_back("frames", std::to_string(c.frames.load()) + " received, " + std::to_string(c.missing.load()) +
-                                   " never came, " + std::to_string(c.dropped.load()) + " dropped, " +
-                                   std::to_string(c.out_of_order.load()) + " out of order, " +
-                                   std::to_string(c.duplicates.load()) + " duplicates");
-  lines.emplace_back("latency", "ready p50 " + Fixed(latency.ready.p50_ms, 2) + " / p99 " + Fixed(latency.ready.p99_ms, 2) +
-                                    " ms, shown p99 " + Fixed(latency.shown.p99_ms, 1) + " ms");
+  lines.emplace_back(
+      "datagrams",
+      std::to_string(c.datagrams.load()) + " (" + std::to_string(c.decode_errors.load()) + " undecodable)");
+  lines.emplace_back("markers",
+                     std::to_string(c.last_points.load()) + " seen, " +
+                         std::to_string(c.last_labeled.load()) + " labeled" +
+                         (m.tracker ? (c.acquired.load() ? "" : " (searching)") : ""));
+  lines.emplace_back("frames",
+                     std::to_string(c.frames.load()) + " received, " + std::to_string(c.missing.load()) +
+                         " never came, " + std::to_string(c.dropped.load()) + " dropped, " +
+                         std::to_string(c.out_of_order.load()) + " out of order, " +
+                         std::to_string(c.duplicates.load()) + " duplicates");
+  lines.emplace_back("latency",
+                     "ready p50 " + Fixed(latency.ready.p50_ms, 2) + " / p99 " +
+                         Fixed(latency.ready.p99_ms, 2) + " ms, shown p99 " + Fixed(latency.shown.p99_ms, 1) +
+                         " ms");
   std::string recording = "off";
   if (m.recorder) {
     recording = c.recording_failed.load() ? "FAILED" : (c.recording.load() ? "recording " : "stopped ");
-    recording += "to " + m.options.record_dir.string() + ": " + std::to_string(c.recorded_datagrams.load()) + " datagrams";
+    recording += "to " + m.options.record_dir.string() + ": " + std::to_string(c.recorded_datagrams.load()) +
+                 " datagrams";
   }
   lines.emplace_back("recording", recording);
   return lines;
@@ -566,12 +600,16 @@ std::string LivePipeline::ToJson() const {
   const LiveCounters& c = counters_;
   const LatencySummary latency = Latencies();
   auto stage = [](const StageLatency& s) {
-    return nlohmann::json{{"count", s.count}, {"p50_ms", s.p50_ms}, {"p90_ms", s.p90_ms}, {"p99_ms", s.p99_ms},
+    return nlohmann::json{{"count", s.count},
+                          {"p50_ms", s.p50_ms},
+                          {"p90_ms", s.p90_ms},
+                          {"p99_ms", s.p99_ms},
                           {"max_ms", s.max_ms}};
   };
   nlohmann::json j = {
       {"source", impl_->options.natnet.server.ToString()},
-      {"bitstream", [&] {
+      {"bitstream",
+       [&] {
          std::lock_guard lock(impl_->text_mutex);
          return impl_->bitstream;
        }()},

@@ -107,11 +107,17 @@ Result<NatNetReplayCounts> ReplayToNatNet(const std::filesystem::path& take,
     }
     frame.mid_exposure_ticks = frame.data_received_ticks = uint64_t(labeled.arrival_time_ns);
     if (roll(faults.garbage)) {
-      datagram.resize(1 + random() % 400);
+      // A frame-of-data header over random bytes, so the receiver must decode it to reject it.
+      datagram.resize(8 + random() % 400);
       for (uint8_t& b : datagram) b = uint8_t(random());
+      datagram[0] = uint8_t(natnet::MessageId::kFrameOfData);
+      datagram[1] = 0;
+      datagram[2] = uint8_t((datagram.size() - 4) & 0xff);
+      datagram[3] = uint8_t((datagram.size() - 4) >> 8);
       send_raw(datagram);
       ++counts.garbage;
     }
+    bool sent_intact = false;
     if (roll(faults.loss)) {
       ++counts.lost;
       sender.ServeCommands();
@@ -124,12 +130,12 @@ Result<NatNetReplayCounts> ReplayToNatNet(const std::filesystem::path& take,
     } else if (roll(faults.reorder) && held.empty()) {
       frame.transmit_ticks = uint64_t(capture::SteadyNowNs());
       MIMIC_RETURN_IF_ERROR(natnet::EncodeFrameOfData(frame, sender.version(), &held));
-      ++counts.reordered;
       continue;
     } else {
       const bool twice = roll(faults.duplicate);
       if (sender.Send(&frame).ok()) {
         ++counts.datagrams;
+        sent_intact = true;
       } else {
         ++counts.send_errors;
       }
@@ -140,8 +146,10 @@ Result<NatNetReplayCounts> ReplayToNatNet(const std::filesystem::path& take,
       }
     }
     if (!held.empty()) {
+      // Out of order only if a later frame went out intact before it.
       send_raw(held);
       held.clear();
+      if (sent_intact) ++counts.reordered;
     }
     if (on_frame) on_frame(counts);
   }

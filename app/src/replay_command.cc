@@ -30,7 +30,8 @@ void AddReplayCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand("replay", "Stream a recorded C3D take as a NatNet server would");
   static ReplayArgs args;
   cmd->add_option("TAKE", args.take, "The take (C3D)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--natnet", args.natnet, "Where frames go: udp://HOST:PORT (an address or a multicast group)")
+  cmd->add_option(
+         "--natnet", args.natnet, "Where frames go: udp://HOST:PORT (an address or a multicast group)")
       ->capture_default_str();
   cmd->add_option("--interface", args.local_ip, "Local address to send from and answer commands on")
       ->capture_default_str();
@@ -39,7 +40,8 @@ void AddReplayCommand(CLI::App& cli, int* exit_code) {
       ->capture_default_str()
       ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--loop", args.loop, "Start over at the end, frame numbers counting on");
-  cmd->add_option("--natnet-version", args.natnet_version, "Bitstream: 2.9, 3.0, 3.1, 4.0, 4.1")->capture_default_str();
+  cmd->add_option("--natnet-version", args.natnet_version, "Bitstream: 2.9, 3.0, 3.1, 4.0, 4.1")
+      ->capture_default_str();
   cmd->add_option("--loss", args.faults.loss, "Chance a frame is not sent (testing receivers)");
   cmd->add_option("--duplicate", args.faults.duplicate, "Chance a frame is sent twice");
   cmd->add_option("--reorder", args.faults.reorder, "Chance a frame is sent after the next one");
@@ -53,7 +55,8 @@ void AddReplayCommand(CLI::App& cli, int* exit_code) {
     if (!destination.ok()) return fail(destination.status());
     options.server.destination = *destination;
     options.server.local_ip = args.local_ip;
-    if (args.command_port < 0 || args.command_port > 65535) return fail(InvalidArgument("--command-port: 0 to 65535"));
+    if (args.command_port < 0 || args.command_port > 65535)
+      return fail(InvalidArgument("--command-port: 0 to 65535"));
     options.server.command_port = uint16_t(args.command_port);
     auto version = natnet::ParseVersion(args.natnet_version);
     if (!version.ok()) return fail(version.status());
@@ -64,7 +67,9 @@ void AddReplayCommand(CLI::App& cli, int* exit_code) {
     g_interrupted = false;
     std::signal(SIGINT, OnSignal);
     std::signal(SIGTERM, OnSignal);
-    std::printf("mimic replay: %s to %s as NatNet %s\n", args.take.c_str(), destination->ToString().c_str(),
+    std::printf("mimic replay: %s to %s as NatNet %s\n",
+                args.take.c_str(),
+                destination->ToString().c_str(),
                 version->ToString().c_str());
     std::fflush(stdout);
     auto last = std::chrono::steady_clock::now();
@@ -72,18 +77,26 @@ void AddReplayCommand(CLI::App& cli, int* exit_code) {
       const auto now = std::chrono::steady_clock::now();
       if (now - last < std::chrono::seconds(1)) return;
       last = now;
-      std::printf("replay  frames %lld  datagrams %lld  send errors %lld\n", (long long)c.frames,
-                  (long long)c.datagrams, (long long)c.send_errors);
+      std::printf("replay  frames %lld  datagrams %lld  send errors %lld\n",
+                  (long long)c.frames,
+                  (long long)c.datagrams,
+                  (long long)c.send_errors);
       std::fflush(stdout);
     });
     std::signal(SIGINT, SIG_DFL);
     std::signal(SIGTERM, SIG_DFL);
     if (!counts.ok()) return fail(counts.status());
-    std::printf("replayed %lld frames in %lld datagrams (lost %lld, duplicated %lld, reordered %lld, truncated %lld, "
-                "garbage %lld, send errors %lld)\n",
-                (long long)counts->frames, (long long)counts->datagrams, (long long)counts->lost,
-                (long long)counts->duplicated, (long long)counts->reordered, (long long)counts->truncated,
-                (long long)counts->garbage, (long long)counts->send_errors);
+    std::printf(
+        "replayed %lld frames in %lld datagrams (lost %lld, duplicated %lld, reordered %lld, truncated %lld, "
+        "garbage %lld, send errors %lld)\n",
+        (long long)counts->frames,
+        (long long)counts->datagrams,
+        (long long)counts->lost,
+        (long long)counts->duplicated,
+        (long long)counts->reordered,
+        (long long)counts->truncated,
+        (long long)counts->garbage,
+        (long long)counts->send_errors);
   });
 }
 

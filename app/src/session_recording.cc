@@ -78,7 +78,7 @@ class RunPlacer {
     }
     frame.frame_number = file_first_ + index;
     pending_.emplace(index, std::move(frame));
-    return Drain(newest_index_ - FrameSequence::kReorderWindow);
+    return Drain(newest_index_ - FrameSequence::kMaxLateFrames);
   }
 
   Status Finish() { return Drain(INT64_MAX); }
@@ -183,7 +183,6 @@ Status PrepareOutput(const std::filesystem::path& path) {
   return Status::Ok();
 }
 
-
 }  // namespace
 
 void FramePoints(const natnet::FrameOfData& frame, const natnet::Version& version, MarkerFrame* out) {
@@ -192,7 +191,8 @@ void FramePoints(const natnet::FrameOfData& frame, const natnet::Version& versio
   if (version.AtLeast(2, 3)) {
     for (const natnet::LabeledMarker& m : frame.labeled_markers) {
       if (m.flags & natnet::kOccluded) continue;  // a model's prediction, not a measured point
-      MarkerPoint p = MarkerPoint::Measured(m.position_m.cast<double>() * 1000.0, double(m.residual_m) * 1000.0);
+      MarkerPoint p =
+          MarkerPoint::Measured(m.position_m.cast<double>() * 1000.0, double(m.residual_m) * 1000.0);
       out->points.push_back(p);
     }
   } else {
@@ -210,23 +210,28 @@ Result<SessionRecorder> SessionRecorder::Create(const std::filesystem::path& dir
   if (ec) return IoError(dir.string() + ": cannot create the session folder: " + ec.message());
   for (const char* name : {kRawC3dName, kLabeledC3dName}) {
     if (std::filesystem::exists(dir / name)) {
-      return FailedPrecondition(Join(dir, name) + " exists: record into a new folder, mimic never overwrites a session");
+      return FailedPrecondition(Join(dir, name) +
+                                " exists: record into a new folder, mimic never overwrites a session");
     }
   }
-  const std::string raw_meta = nlohmann::json{{"natnet_version", options.natnet_version.ToString()},
-                                              {"version_forced", options.version_forced},
-                                              {"source", options.source}}
-                                   .dump();
+  const std::string raw_meta = nlohmann::json{
+      {"natnet_version", options.natnet_version.ToString()},
+      {"version_forced", options.version_forced},
+      {"source", options.source}}.dump();
   auto raw = capture::JournalWriter::Create(
-      dir / kRawJournalName, "natnet-raw",
-      std::span(reinterpret_cast<const uint8_t*>(raw_meta.data()), raw_meta.size()), options.journal);
+      dir / kRawJournalName,
+      "natnet-raw",
+      std::span(reinterpret_cast<const uint8_t*>(raw_meta.data()), raw_meta.size()),
+      options.journal);
   if (!raw.ok()) return raw.status();
   std::optional<capture::JournalWriter> labeled;
   if (!labels.empty()) {
     const std::string labeled_meta = nlohmann::json{{"labels", labels}}.dump();
     auto writer = capture::JournalWriter::Create(
-        dir / kLabeledJournalName, "labeled",
-        std::span(reinterpret_cast<const uint8_t*>(labeled_meta.data()), labeled_meta.size()), options.journal);
+        dir / kLabeledJournalName,
+        "labeled",
+        std::span(reinterpret_cast<const uint8_t*>(labeled_meta.data()), labeled_meta.size()),
+        options.journal);
     if (!writer.ok()) return writer.status();
     labeled.emplace(std::move(writer.value()));
   }
@@ -268,12 +273,22 @@ Status SessionRecorder::Close() {
 
 std::string SessionC3dReport::ToText() const {
   char text[512];
-  std::snprintf(text, sizeof text,
-                "%lld datagrams (%lld undecodable), %lld frames received at %.3g Hz: %lld duplicates, %lld out of "
-                "order, %lld never arrived, %lld restarts; raw.c3d %lld frames x %zu points, labeled.c3d %lld frames",
-                (long long)datagrams, (long long)decode_errors, (long long)frames_received, rate_hz,
-                (long long)duplicates, (long long)out_of_order, (long long)missing, (long long)restarts,
-                (long long)raw_frames, raw_points, (long long)labeled_frames);
+  std::snprintf(
+      text,
+      sizeof text,
+      "%lld datagrams (%lld undecodable), %lld frames received at %.3g Hz: %lld duplicates, %lld out of "
+      "order, %lld never arrived, %lld restarts; raw.c3d %lld frames x %zu points, labeled.c3d %lld frames",
+      (long long)datagrams,
+      (long long)decode_errors,
+      (long long)frames_received,
+      rate_hz,
+      (long long)duplicates,
+      (long long)out_of_order,
+      (long long)missing,
+      (long long)restarts,
+      (long long)raw_frames,
+      raw_points,
+      (long long)labeled_frames);
   std::string out = text;
   for (const std::string& w : warnings) out += "\nwarning: " + w;
   return out;
@@ -312,8 +327,10 @@ Result<SessionC3dReport> WriteSessionC3d(const std::filesystem::path& dir,
       report.raw_points = std::max(report.raw_points, points.points.size());
       const int64_t step = int64_t(frame.frame_number) - last_number;
       if (have_last && step > 0 && step < 16) {
-        if (frame.timestamp_s > last_timestamp) timestamp_rates.push_back(double(step) / (frame.timestamp_s - last_timestamp));
-        if (arrival > last_arrival) arrival_rates.push_back(double(step) * 1e9 / double(arrival - last_arrival));
+        if (frame.timestamp_s > last_timestamp)
+          timestamp_rates.push_back(double(step) / (frame.timestamp_s - last_timestamp));
+        if (arrival > last_arrival)
+          arrival_rates.push_back(double(step) * 1e9 / double(arrival - last_arrival));
       }
       last_number = frame.frame_number;
       last_timestamp = frame.timestamp_s;
@@ -375,8 +392,9 @@ Result<SessionC3dReport> WriteSessionC3d(const std::filesystem::path& dir,
     report.missing = counts.missing;
     report.restarts = counts.restarts;
     if (placer.unplaced() > 0) {
-      report.warnings.push_back(std::to_string(placer.unplaced()) +
-                                " frames arrived late, older than the first frame of their run, and are only in the journal");
+      report.warnings.push_back(
+          std::to_string(placer.unplaced()) +
+          " frames arrived late, older than the first frame of their run, and are only in the journal");
     }
   }
 
@@ -385,7 +403,8 @@ Result<SessionC3dReport> WriteSessionC3d(const std::filesystem::path& dir,
     MIMIC_RETURN_IF_ERROR(PrepareOutput(dir / kLabeledC3dName));
     auto reader = capture::JournalReader::Open(labeled_path);
     if (!reader.ok()) return reader.status();
-    const auto meta = nlohmann::json::parse(reader->metadata().begin(), reader->metadata().end(), nullptr, false);
+    const auto meta =
+        nlohmann::json::parse(reader->metadata().begin(), reader->metadata().end(), nullptr, false);
     if (meta.is_discarded() || !meta.contains("labels") || !meta["labels"].is_array()) {
       return DataLoss(labeled_path.string() + ": the journal's metadata lacks labels");
     }
@@ -410,8 +429,9 @@ Result<SessionC3dReport> WriteSessionC3d(const std::filesystem::path& dir,
       int64_t number = 0;
       double timestamp = 0.0;
       uint32_t count = 0;
-      if (!Get(bytes, &at, &number) || !Get(bytes, &at, &timestamp) || !Get(bytes, &at, &frame.capture_time_ns) ||
-          !Get(bytes, &at, &count) || count != layout.labels.size() || bytes.size() - at != size_t(count) * 16) {
+      if (!Get(bytes, &at, &number) || !Get(bytes, &at, &timestamp) ||
+          !Get(bytes, &at, &frame.capture_time_ns) || !Get(bytes, &at, &count) ||
+          count != layout.labels.size() || bytes.size() - at != size_t(count) * 16) {
         report.warnings.push_back(labeled_path.string() + ": record " + std::to_string(n) +
                                   " is not a labeled frame of " + std::to_string(layout.labels.size()) +
                                   " markers; skipped");
@@ -421,7 +441,8 @@ Result<SessionC3dReport> WriteSessionC3d(const std::filesystem::path& dir,
         float xyz[3], residual;
         for (float& v : xyz) Get(bytes, &at, &v);
         Get(bytes, &at, &residual);
-        m = residual >= 0.0f ? MarkerPoint::Measured(Eigen::Vector3d(xyz[0], xyz[1], xyz[2]), residual) : MarkerPoint{};
+        m = residual >= 0.0f ? MarkerPoint::Measured(Eigen::Vector3d(xyz[0], xyz[1], xyz[2]), residual)
+                             : MarkerPoint{};
       }
       frame.arrival_time_ns = record.time_ns;
       MIMIC_RETURN_IF_ERROR(placer.Add(number, frame));
@@ -430,7 +451,8 @@ Result<SessionC3dReport> WriteSessionC3d(const std::filesystem::path& dir,
     MIMIC_RETURN_IF_ERROR(placer.Finish());
     MIMIC_RETURN_IF_ERROR(writer->Close());
     report.labeled_frames = writer->frames_written();
-    for (const std::string& w : reader->warnings()) report.warnings.push_back(labeled_path.string() + ": " + w);
+    for (const std::string& w : reader->warnings())
+      report.warnings.push_back(labeled_path.string() + ": " + w);
   }
   report_progress(total);
   return report;

@@ -137,7 +137,7 @@ class Reader {
 
   // A NUL-terminated string; assigning keeps the string's capacity.
   bool ReadString(const char* field, std::string* text) {
-    const void* nul = std::memchr(data_ + pos_, 0, left());
+    const void* nul = left() > 0 ? std::memchr(data_ + pos_, 0, left()) : nullptr;
     if (nul == nullptr) return Fail(pos_, field, "no NUL ends the string, " + LeftText());
     const size_t length = size_t(static_cast<const uint8_t*>(nul) - (data_ + pos_));
     if (text != nullptr) text->assign(reinterpret_cast<const char*>(data_ + pos_), length);
@@ -309,8 +309,13 @@ class FrameDecoder {
     if (markers_inline) {
       // Positions, then ids and sizes (2.0+, so always here).
       int markers = 0;
-      if (!r_.ReadCount("marker count", kVector3Bytes + 4 + 4, &markers)) return false;
-      if (!Vectors("marker positions", markers, &body->marker_positions_m)) return false;
+      constexpr size_t kMarkerBytes = kVector3Bytes + 4 + 4;
+      if (!r_.ReadCount("marker count", kMarkerBytes, &markers) ||
+          !r_.Need(size_t(markers) * kMarkerBytes, "markers")) {
+        return false;
+      }
+      body->marker_positions_m.resize(size_t(markers));
+      for (auto& p : body->marker_positions_m) p = r_.TakeVector3();
       body->marker_ids.resize(size_t(markers));
       for (auto& id : body->marker_ids) id = r_.Take<int32_t>();
       body->marker_sizes_m.resize(size_t(markers));
@@ -466,8 +471,7 @@ class FrameDecoder {
 
   bool Suffix() {
     f_.software_latency_s = 0.0f;
-    if (!v_.AtLeast(3, 0))
-      if (!r_.Read("software latency", &f_.software_latency_s)) return false;
+    if (!v_.AtLeast(3, 0) && !r_.Read("software latency", &f_.software_latency_s)) return false;
     if (!r_.Read("timecode", &f_.timecode)) return false;
     if (!r_.Read("timecode subframe", &f_.timecode_subframe)) return false;
     if (v_.AtLeast(2, 7)) {
@@ -560,8 +564,9 @@ class ModelDecoder {
     int markers = 0;
     if (!r_.ReadCount("marker count", 1, &markers)) return false;
     set->marker_names.resize(size_t(markers));
-    for (auto& name : set->marker_names)
+    for (auto& name : set->marker_names) {
       if (!r_.ReadString("marker name", &name)) return false;
+    }
     return true;
   }
 
@@ -587,8 +592,9 @@ class ModelDecoder {
     for (auto& label : body->marker_required_labels) label = r_.Take<int32_t>();
     if (named) {
       body->marker_names.resize(size_t(markers));
-      for (auto& name : body->marker_names)
+      for (auto& name : body->marker_names) {
         if (!r_.ReadString("marker name", &name)) return false;
+      }
     }
     return true;
   }
@@ -609,36 +615,33 @@ class ModelDecoder {
   bool SkipNames(const char* count_field, const char* name_field) {
     int names = 0;
     if (!r_.ReadCount(count_field, 1, &names)) return false;
-    for (int k = 0; k < names; ++k)
+    for (int k = 0; k < names; ++k) {
       if (!r_.ReadString(name_field, nullptr)) return false;
+    }
     return true;
   }
 
   bool SkipForcePlate() {
-    if (!r_.Skip(4, "id")) return false;
-    if (!r_.ReadString("serial number", nullptr)) return false;
-    if (!r_.Skip(kForcePlateFixedBytes, "geometry and calibration")) return false;
-    return SkipNames("channel count", "channel name");
+    return r_.Skip(4, "id") && r_.ReadString("serial number", nullptr) &&
+           r_.Skip(kForcePlateFixedBytes, "geometry and calibration") &&
+           SkipNames("channel count", "channel name");
   }
 
   bool SkipDevice() {
-    if (!r_.Skip(4, "id")) return false;
-    if (!r_.ReadString("name", nullptr)) return false;
-    if (!r_.ReadString("serial number", nullptr)) return false;
-    if (!r_.Skip(4 + 4, "device and channel data types")) return false;
-    return SkipNames("channel count", "channel name");
+    return r_.Skip(4, "id") && r_.ReadString("name", nullptr) && r_.ReadString("serial number", nullptr) &&
+           r_.Skip(4 + 4, "device and channel data types") && SkipNames("channel count", "channel name");
   }
 
   bool SkipCamera() {
-    if (!r_.ReadString("name", nullptr)) return false;
-    return r_.Skip(kVector3Bytes + kQuaternionBytes, "pose");
+    return r_.ReadString("name", nullptr) && r_.Skip(kVector3Bytes + kQuaternionBytes, "pose");
   }
 
   bool SkipAsset() {
-    if (!r_.ReadString("name", nullptr)) return false;
-    if (!r_.Skip(4 + 4, "asset type and id")) return false;
     int bodies = 0;
-    if (!r_.ReadCount("rigid body count", RigidBodyMinBytes(), &bodies)) return false;
+    if (!r_.ReadString("name", nullptr) || !r_.Skip(4 + 4, "asset type and id") ||
+        !r_.ReadCount("rigid body count", RigidBodyMinBytes(), &bodies)) {
+      return false;
+    }
     RigidBodyDescription scratch;
     for (int j = 0; j < bodies; ++j) {
       auto scope = r_.Enter("asset rigid body", j, bodies);
@@ -649,8 +652,7 @@ class ModelDecoder {
     if (!r_.ReadCount("marker count", 1 + kMarkerFixedBytes, &markers)) return false;
     for (int j = 0; j < markers; ++j) {
       auto scope = r_.Enter("asset marker", j, markers);
-      if (!r_.ReadString("name", nullptr)) return false;
-      if (!r_.Skip(kMarkerFixedBytes, nullptr)) return false;
+      if (!r_.ReadString("name", nullptr) || !r_.Skip(kMarkerFixedBytes, nullptr)) return false;
     }
     return true;
   }
@@ -660,12 +662,18 @@ class ModelDecoder {
   ModelDefinitions& m_;
 };
 
-// Appends little-endian values to a datagram, reusing the vector's capacity.
+// Appends little-endian values to a datagram. While writing, the vector is kept at its capacity so
+// that a value costs a store, not a resize; it is cut to what was written when the Writer goes.
 class Writer {
  public:
-  explicit Writer(std::vector<uint8_t>* out) : out_(*out) { out_.clear(); }
+  explicit Writer(std::vector<uint8_t>* out) : out_(*out) {
+    out_.resize(std::max(out_.capacity(), kFirstCapacity));
+  }
+  ~Writer() { out_.resize(pos_); }
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
 
-  size_t size() const { return out_.size(); }
+  size_t size() const { return pos_; }
 
   template <typename T>
   void Put(T value) {
@@ -689,35 +697,39 @@ class Writer {
 
   // A 32-bit count written later, when what it counts is known.
   size_t Placeholder() {
-    const size_t at = out_.size();
+    const size_t at = pos_;
     Put<uint32_t>(0);
     return at;
   }
-  void PatchByteCount(size_t at) { Store(out_.data() + at, uint32_t(out_.size() - at - 4)); }
+  void PatchByteCount(size_t at) { Store(out_.data() + at, uint32_t(pos_ - at - 4)); }
 
   void Header(MessageId id) {
     Put(uint16_t(id));
     Put<uint16_t>(0);
   }
   Status FinishHeader(const char* message) {
-    const size_t payload = out_.size() - kHeaderBytes;
+    const size_t payload = pos_ - kHeaderBytes;
     if (payload > kMaxPayloadBytes) return TooLarge(message, payload);
     Store(out_.data() + 2, uint16_t(payload));
     return Status::Ok();
   }
   static Status TooLarge(const char* message, uint64_t bytes) {
-    return InvalidArgument(std::string(message) + ": the payload would take " + std::to_string(bytes) +
+    return InvalidArgument(std::string(message) + ": the payload needs at least " + std::to_string(bytes) +
                            " bytes, more than the 65535 a NatNet header can count");
   }
 
  private:
+  static constexpr size_t kFirstCapacity = 512;
+
   uint8_t* Grow(size_t bytes) {
-    const size_t at = out_.size();
-    out_.resize(at + bytes);
-    return out_.data() + at;
+    if (bytes > out_.size() - pos_) out_.resize(std::max(2 * out_.size(), pos_ + bytes));
+    uint8_t* at = out_.data() + pos_;
+    pos_ += bytes;
+    return at;
   }
 
   std::vector<uint8_t>& out_;
+  size_t pos_ = 0;
 };
 
 template <typename T>
@@ -855,9 +867,8 @@ class FrameEncoder {
     for (const AnalogDevice& device : devices) {
       const size_t channels = size_t(std::max(device.channels, 0)),
                    frames = size_t(std::max(device.frames, 0));
-      if (uint64_t(channels) * (4 + 4 * uint64_t(frames)) > kMaxPayloadBytes) {
-        return Writer::TooLarge("frame of data", uint64_t(channels) * (4 + 4 * uint64_t(frames)));
-      }
+      const uint64_t bytes = uint64_t(channels) * (4 + 4 * uint64_t(frames));
+      if (bytes > kMaxPayloadBytes) return Writer::TooLarge("frame of data", bytes);
       w_.Put(device.id);
       w_.Put(int32_t(channels));
       for (size_t c = 0; c < channels; ++c) {
@@ -981,14 +992,13 @@ Status DecodeFrameOfData(std::span<const uint8_t> payload, const Version& versio
 
 Status DecodeServerInfo(std::span<const uint8_t> payload, ServerInfo* out) {
   Reader r(payload, "server info");
-  MIMIC_RETURN_IF_ERROR(r.Need(kSenderNameBytes, "application name"));
+  if (!r.Need(kSenderNameBytes, "application name")) return r.error();
   // Motive leaves whatever its buffer held after the name's NUL.
   const auto* name = reinterpret_cast<const char*>(payload.data());
   const void* nul = std::memchr(name, 0, kSenderNameBytes);
   out->application.assign(name,
                           nul != nullptr ? size_t(static_cast<const char*>(nul) - name) : kSenderNameBytes);
-  MIMIC_RETURN_IF_ERROR(r.Skip(kSenderNameBytes, "application name"));
-  MIMIC_RETURN_IF_ERROR(r.Need(8, "versions"));
+  if (!r.Skip(kSenderNameBytes, "application name") || !r.Need(8, "versions")) return r.error();
   for (uint8_t& part : out->application_version) part = r.Take<uint8_t>();
   Version& v = out->natnet_version;
   v = {r.Take<uint8_t>(), r.Take<uint8_t>(), r.Take<uint8_t>(), r.Take<uint8_t>()};
@@ -998,7 +1008,7 @@ Status DecodeServerInfo(std::span<const uint8_t> payload, ServerInfo* out) {
   out->multicast = defaults.multicast;
   out->multicast_group = defaults.multicast_group;
   if (!v.AtLeast(3, 0)) return Status::Ok();
-  MIMIC_RETURN_IF_ERROR(r.Need(8 + 2 + 1 + 4, "connection info"));
+  if (!r.Need(8 + 2 + 1 + 4, "connection info")) return r.error();
   out->clock_frequency_hz = r.Take<uint64_t>();
   out->data_port = r.Take<uint16_t>();
   out->multicast = r.Take<uint8_t>() != 0;

@@ -52,7 +52,8 @@ Result<std::unique_ptr<NatNetClient>> NatNetClient::Open(const NatNetClientOptio
     if (!data.ok()) return data.status();
     client->data_socket_ = std::move(data.value());
     if (!options.multicast_group.empty()) {
-      MIMIC_RETURN_IF_ERROR(client->data_socket_->JoinMulticast(options.multicast_group, options.interface_ip));
+      MIMIC_RETURN_IF_ERROR(
+          client->data_socket_->JoinMulticast(options.multicast_group, options.interface_ip));
     }
   }
   auto command = UdpSocket::Bind(options.interface_ip, 0, options.socket);
@@ -72,7 +73,9 @@ natnet::Version NatNetClient::version() const {
   return natnet::Version{3, 0, 0, 0};
 }
 
-bool NatNetClient::version_confirmed() const { return options_.version.has_value() || server_info_.has_value(); }
+bool NatNetClient::version_confirmed() const {
+  return options_.version.has_value() || server_info_.has_value();
+}
 
 void NatNetClient::SendCommands(int64_t now_ns) {
   // A send that fails (no route yet, the server not up) is retried at the next interval; the
@@ -96,7 +99,8 @@ void NatNetClient::SendCommands(int64_t now_ns) {
     (void)command_socket_->SendTo(out, command_address_);
     models_requested_ = true;
   }
-  if (options_.unicast && server_info_ && now_ns - last_keep_alive_ns_ >= int64_t(options_.keep_alive_s * 1e9)) {
+  if (options_.unicast && server_info_ &&
+      now_ns - last_keep_alive_ns_ >= int64_t(options_.keep_alive_s * 1e9)) {
     natnet::EncodeMessage(natnet::MessageId::kKeepAlive, {}, &out);
     (void)command_socket_->SendTo(out, command_address_);
     last_keep_alive_ns_ = now_ns;
@@ -137,7 +141,9 @@ Result<bool> NatNetClient::Receive(NatNetDatagram* out, int timeout_ms) {
   return true;
 }
 
-NatNetClient::Kind NatNetClient::Handle(const NatNetDatagram& datagram, natnet::FrameOfData* frame, Status* error) {
+NatNetClient::Kind NatNetClient::Handle(const NatNetDatagram& datagram,
+                                        natnet::FrameOfData* frame,
+                                        Status* error) {
   auto fail = [&](Status status) {
     ++counters_.decode_errors;
     if (error != nullptr) *error = std::move(status);
@@ -171,17 +177,15 @@ NatNetClient::Kind NatNetClient::Handle(const NatNetDatagram& datagram, natnet::
       ++counters_.model_definitions;
       return Kind::kModelDefinitions;
     }
-    default:
-      ++counters_.other_messages;
-      return Kind::kOther;
+    default: ++counters_.other_messages; return Kind::kOther;
   }
 }
 
 std::string NatNetClient::Describe() const {
   std::string text;
   if (data_socket_) {
-    text = "data on " + (options_.multicast_group.empty() ? options_.interface_ip : std::string("0.0.0.0")) + ":" +
-           std::to_string(data_socket_->local_port());
+    text = "data on " + (options_.multicast_group.empty() ? options_.interface_ip : std::string("0.0.0.0")) +
+           ":" + std::to_string(data_socket_->local_port());
     if (!options_.multicast_group.empty()) {
       text += ", multicast " + options_.multicast_group + " on " + options_.interface_ip;
     }
@@ -198,29 +202,35 @@ std::vector<std::string> NatNetClient::Diagnose(double seconds_without_frames) c
   std::snprintf(head, sizeof head, "no frames for %.1f s (%s)", seconds_without_frames, Describe().c_str());
   lines.push_back(head);
   if (counters_.datagrams == 0) {
-    lines.push_back("nothing at all has arrived: is the server streaming, to this machine's address or group?");
+    lines.push_back(
+        "nothing at all has arrived: is the server streaming, to this machine's address or group?");
     if (!options_.multicast_group.empty() && options_.interface_ip == "0.0.0.0") {
-      lines.push_back("multicast joined on the kernel's default interface: give --interface with the address of the "
-                      "network the capture system is on");
+      lines.push_back(
+          "multicast joined on the kernel's default interface: give --interface with the address of the "
+          "network the capture system is on");
     } else if (options_.multicast_group.empty() && !options_.unicast) {
-      lines.push_back("no multicast group joined: if the server multicasts (Motive's default 239.255.42.99), give "
-                      "--multicast GROUP --interface IP");
+      lines.push_back(
+          "no multicast group joined: if the server multicasts (Motive's default 239.255.42.99), give "
+          "--multicast GROUP --interface IP");
     }
-    lines.push_back("check the subnet (this machine and the server on the same one), a firewall dropping UDP " +
-                    std::to_string(options_.server.port) + " and " + std::to_string(options_.resolved_command_port()) +
-                    ", and that the server's data port is " + std::to_string(options_.server.port));
+    lines.push_back(
+        "check the subnet (this machine and the server on the same one), a firewall dropping UDP " +
+        std::to_string(options_.server.port) + " and " + std::to_string(options_.resolved_command_port()) +
+        ", and that the server's data port is " + std::to_string(options_.server.port));
     if (!options_.unicast) lines.push_back("networks that block multicast need unicast (--unicast)");
   } else if (counters_.frames == 0) {
-    lines.push_back(std::to_string(counters_.datagrams) + " datagrams arrived but no frame of data decoded (" +
-                    std::to_string(counters_.decode_errors) + " errors): bitstream version " + version().ToString() +
-                    (version_confirmed() ? "" : " assumed, the server has not answered the connect") +
-                    "; try --natnet-version");
+    lines.push_back(
+        std::to_string(counters_.datagrams) + " datagrams arrived but no frame of data decoded (" +
+        std::to_string(counters_.decode_errors) + " errors): bitstream version " + version().ToString() +
+        (version_confirmed() ? "" : " assumed, the server has not answered the connect") +
+        "; try --natnet-version");
   } else {
-    lines.push_back("frames were arriving and stopped: the server paused, restarted or the network went down");
+    lines.push_back(
+        "frames were arriving and stopped: the server paused, restarted or the network went down");
   }
   if (!server_info_) {
-    lines.push_back("the server has not answered " + std::to_string(counters_.connects_sent) + " connect requests to " +
-                    AddressToString(command_address_));
+    lines.push_back("the server has not answered " + std::to_string(counters_.connects_sent) +
+                    " connect requests to " + AddressToString(command_address_));
   }
   return lines;
 }

@@ -35,8 +35,9 @@ Result<std::unique_ptr<NatNetServer>> NatNetServer::Open(const NatNetServerOptio
   server->models_ = std::move(models);
   server->version_ = options.version;
   const uint16_t port =
-      options.serve_commands ? (options.command_port != 0 ? options.command_port : uint16_t(options.destination.port - 1))
-                             : uint16_t(0);
+      options.serve_commands
+          ? (options.command_port != 0 ? options.command_port : uint16_t(options.destination.port - 1))
+          : uint16_t(0);
   UdpSocketOptions socket_options;
   socket_options.receive_buffer_bytes = 1 << 20;
   auto socket = UdpSocket::Bind(options.local_ip, port, socket_options);
@@ -64,7 +65,9 @@ void NatNetServer::ServeCommands() {
     Answer(std::span(in_).first(*n), from);
   }
   const int64_t now = SteadyNowNs();
-  std::erase_if(clients_, [&](const Client& c) { return now - c.last_heard_ns > int64_t(options_.client_timeout_s * 1e9); });
+  std::erase_if(clients_, [&](const Client& c) {
+    return now - c.last_heard_ns > int64_t(options_.client_timeout_s * 1e9);
+  });
   counters_.unicast_clients = int64_t(clients_.size());
 }
 
@@ -89,7 +92,8 @@ void NatNetServer::Answer(std::span<const uint8_t> datagram, const sockaddr_in& 
       if (natnet::EncodeModelDefinitions(models_, version_, &out_).ok()) (void)socket_->SendTo(out_, from);
       break;
     case natnet::MessageId::kKeepAlive: {
-      auto known = std::find_if(clients_.begin(), clients_.end(), [&](const Client& c) { return SameAddress(c.address, from); });
+      auto known = std::find_if(
+          clients_.begin(), clients_.end(), [&](const Client& c) { return SameAddress(c.address, from); });
       if (known == clients_.end()) {
         clients_.push_back({from, SteadyNowNs()});
       } else {
@@ -121,8 +125,7 @@ void NatNetServer::Answer(std::span<const uint8_t> datagram, const sockaddr_in& 
       (void)socket_->SendTo(out_, from);
       break;
     }
-    default:
-      break;
+    default: break;
   }
 }
 

@@ -74,7 +74,9 @@ Status UdpSocketOptions::Validate() const {
   return Status::Ok();
 }
 
-Result<UdpSocket> UdpSocket::Bind(const std::string& local_ip, uint16_t port, const UdpSocketOptions& options) {
+Result<UdpSocket> UdpSocket::Bind(const std::string& local_ip,
+                                  uint16_t port,
+                                  const UdpSocketOptions& options) {
   MIMIC_RETURN_IF_ERROR(options.Validate());
   auto local = ResolveIpv4(local_ip);
   if (!local.ok()) return local.status();
@@ -87,7 +89,8 @@ Result<UdpSocket> UdpSocket::Bind(const std::string& local_ip, uint16_t port, co
   }
   if (options.receive_buffer_bytes > 0) {
     // The kernel caps this at net.core.rmem_max without complaint; receive_buffer_bytes() tells.
-    ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &options.receive_buffer_bytes, sizeof options.receive_buffer_bytes);
+    ::setsockopt(
+        fd, SOL_SOCKET, SO_RCVBUF, &options.receive_buffer_bytes, sizeof options.receive_buffer_bytes);
   }
   sockaddr_in address{};
   address.sin_family = AF_INET;
@@ -138,7 +141,10 @@ Status UdpSocket::SetMulticastInterface(const std::string& interface_ip) {
   return Status::Ok();
 }
 
-Result<size_t> UdpSocket::Receive(std::span<uint8_t> buffer, int timeout_ms, sockaddr_in* from, bool* truncated) {
+Result<size_t> UdpSocket::Receive(std::span<uint8_t> buffer,
+                                  int timeout_ms,
+                                  sockaddr_in* from,
+                                  bool* truncated) {
   pollfd waiting{fd_, POLLIN, 0};
   const int ready = ::poll(&waiting, 1, timeout_ms);
   if (ready == 0 || (ready < 0 && errno == EINTR)) return size_t{0};
@@ -146,8 +152,12 @@ Result<size_t> UdpSocket::Receive(std::span<uint8_t> buffer, int timeout_ms, soc
   sockaddr_in sender{};
   socklen_t sender_length = sizeof sender;
   // MSG_TRUNC makes recvfrom report the datagram's full length even when it did not fit.
-  const ssize_t n = ::recvfrom(fd_, buffer.data(), buffer.size(), MSG_TRUNC | MSG_DONTWAIT,
-                               reinterpret_cast<sockaddr*>(&sender), &sender_length);
+  const ssize_t n = ::recvfrom(fd_,
+                               buffer.data(),
+                               buffer.size(),
+                               MSG_TRUNC | MSG_DONTWAIT,
+                               reinterpret_cast<sockaddr*>(&sender),
+                               &sender_length);
   if (n < 0) {
     if (errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR) return size_t{0};
     return IoError(Errno("udp: recvfrom"));

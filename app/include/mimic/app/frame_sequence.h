@@ -22,8 +22,11 @@ class FrameSequence {
  public:
   enum class Kind { kFirst, kInOrder, kDuplicate, kOutOfOrder, kRestart };
 
-  // A frame this far behind the newest is taken as a restart of the sender, not as reordering.
-  static constexpr int64_t kReorderWindow = 1024;
+  // A frame more than this far behind the newest is taken as a restart of the sender, not as
+  // reordering: networks reorder by a few datagrams, and a frame this late is of no use live.
+  static constexpr int64_t kMaxLateFrames = 120;
+  // Frame numbers remembered, to tell duplicates from late frames.
+  static constexpr int64_t kReorderWindow = 256;
 
   Kind Classify(int64_t frame_number);
 

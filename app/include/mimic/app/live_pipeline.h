@@ -34,10 +34,10 @@ struct LiveOptions {
   std::optional<tracking::MarkerTemplate> marker_template;
   // Which skin point each marker is; without one it is fitted from the template at start.
   std::optional<retarget::MarkerSet> marker_set;
-  const face::FaceRig* rig = nullptr;  // the model the face is driven on; needed with a template
-  std::filesystem::path record_dir;    // empty: no recording
+  const face::FaceRig* rig = nullptr;            // the model the face is driven on; needed with a template
+  std::filesystem::path record_dir;              // empty: no recording
   std::optional<capture::UdpEndpoint> restream;  // labeled markers and the head, as NatNet 3.0
-  double delay_ms = 0.0;                        // the face is shown this much later (delayed feedback)
+  double delay_ms = 0.0;                         // the face is shown this much later (delayed feedback)
   size_t process_queue_frames = 64;              // receive -> processing
   double record_queue_seconds = 10.0;            // at 1,000 frames a second
   tracking::OnlineOptions tracking;
@@ -54,8 +54,8 @@ struct ShownFrame {
   // and its normals; empty without a template.
   std::vector<Eigen::Vector3f> positions_mm, normals;
   std::vector<std::vector<Eigen::Vector3f>> muscle_positions_mm;  // per rig muscle
-  std::vector<Eigen::Vector3f> virtual_markers_mm;  // on the driven skin, model frame
-  std::vector<Eigen::Vector3f> captured_mm;         // labeled markers, model frame; or the raw points
+  std::vector<Eigen::Vector3f> virtual_markers_mm;                // on the driven skin, model frame
+  std::vector<Eigen::Vector3f> captured_mm;  // labeled markers, model frame; or the raw points
   std::vector<std::array<Eigen::Vector3f, 2>> marker_mesh_mm;  // the marker mesh over the captured markers
   int points = 0, labeled = 0, filled = 0;
   bool acquired = false, head_valid = false, held = false;
@@ -65,11 +65,11 @@ struct ShownFrame {
 struct LiveCounters {
   std::atomic<int64_t> datagrams{0}, bytes{0}, frames{0}, decode_errors{0};
   std::atomic<int64_t> duplicates{0}, out_of_order{0}, missing{0}, restarts{0};
-  std::atomic<int64_t> dropped{0};           // never processed: the processing queue was full
+  std::atomic<int64_t> dropped{0};  // never processed: the processing queue was full
   std::atomic<int64_t> processed{0};
   std::atomic<int64_t> shown{0};
   std::atomic<int64_t> recorded_datagrams{0}, recorded_frames{0};
-  std::atomic<int64_t> record_dropped{0};    // the recorder's queue overflowed: lost from the record
+  std::atomic<int64_t> record_dropped{0};  // the recorder's queue overflowed: lost from the record
   std::atomic<int64_t> last_points{0}, last_labeled{0};
   std::atomic<int64_t> last_frame_arrival_ns{0};
   std::atomic<int64_t> acquisitions{0};

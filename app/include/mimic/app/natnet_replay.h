@@ -42,17 +42,19 @@ struct NatNetReplayOptions {
 };
 
 struct NatNetReplayCounts {
-  int64_t frames = 0;       // frames of the take played
-  int64_t datagrams = 0;    // sent, duplicates and garbage included
+  int64_t frames = 0;     // frames of the take played
+  int64_t datagrams = 0;  // sent, duplicates and garbage included
+  // reordered: frames that went out after a later frame had gone out intact.
   int64_t lost = 0, duplicated = 0, reordered = 0, truncated = 0, garbage = 0, restarts = 0;
   int64_t send_errors = 0;
 };
 
 // Streams `take` until its end (or `stop`, when looping). `on_frame` is called after each frame is
 // sent, for progress.
-Result<NatNetReplayCounts> ReplayToNatNet(const std::filesystem::path& take,
-                                          const NatNetReplayOptions& options,
-                                          const std::atomic<bool>& stop,
-                                          const std::function<void(const NatNetReplayCounts&)>& on_frame = {});
+Result<NatNetReplayCounts> ReplayToNatNet(
+    const std::filesystem::path& take,
+    const NatNetReplayOptions& options,
+    const std::atomic<bool>& stop,
+    const std::function<void(const NatNetReplayCounts&)>& on_frame = {});
 
 }  // namespace mimic::app

@@ -67,7 +67,7 @@ struct SessionC3dReport {
   int64_t raw_frames = 0;  // in raw.c3d, missing ones included
   int64_t labeled_frames = 0;
   int64_t frames_received = 0, missing = 0, duplicates = 0, out_of_order = 0, restarts = 0;
-  size_t raw_points = 0;  // the most markers any frame carried
+  size_t raw_points = 0;              // the most markers any frame carried
   std::vector<std::string> warnings;  // torn journal tails, frames that could not be placed
 
   std::string ToText() const;

@@ -33,7 +33,9 @@ struct NatNetClientOptions {
   UdpSocketOptions socket;
 
   Status Validate() const;
-  uint16_t resolved_command_port() const { return command_port != 0 ? command_port : uint16_t(server.port - 1); }
+  uint16_t resolved_command_port() const {
+    return command_port != 0 ? command_port : uint16_t(server.port - 1);
+  }
 };
 
 // One datagram as it came off the wire.

@@ -21,7 +21,7 @@ struct NatNetServerOptions {
   UdpEndpoint destination{"127.0.0.1", 1511};  // where frames go: a multicast group or an address
   // The command port clients connect to; 0: the destination port - 1. Bound on `local_ip`.
   uint16_t command_port = 0;
-  std::string local_ip = "0.0.0.0";   // also the interface multicast leaves through, unless 0.0.0.0
+  std::string local_ip = "0.0.0.0";     // also the interface multicast leaves through, unless 0.0.0.0
   natnet::Version version{3, 0, 0, 0};  // until a unicast client asks for another
   std::string application = "mimic";
   // Unicast clients that send nothing (no keep-alive) for this long stop getting frames.
@@ -68,7 +68,7 @@ class NatNetServer {
   NatNetServerOptions options_;
   natnet::ModelDefinitions models_;
   natnet::Version version_;
-  std::optional<UdpSocket> socket_;   // sends frames, answers commands
+  std::optional<UdpSocket> socket_;  // sends frames, answers commands
   sockaddr_in destination_{};
   std::vector<Client> clients_;
   NatNetServerCounters counters_;

@@ -41,7 +41,9 @@ struct UdpSocketOptions {
 class UdpSocket {
  public:
   // Binds to `local_ip`:`port` ("0.0.0.0" any interface; port 0 picks a free one).
-  static Result<UdpSocket> Bind(const std::string& local_ip, uint16_t port, const UdpSocketOptions& options = {});
+  static Result<UdpSocket> Bind(const std::string& local_ip,
+                                uint16_t port,
+                                const UdpSocketOptions& options = {});
   UdpSocket(UdpSocket&& other) noexcept;
   UdpSocket& operator=(UdpSocket&& other) noexcept;
   UdpSocket(const UdpSocket&) = delete;
@@ -56,7 +58,10 @@ class UdpSocket {
 
   // Waits up to `timeout_ms` for one datagram. Returns its length, or 0 when none came in time. A
   // datagram longer than `buffer` is cut to fit and flagged in `truncated`.
-  Result<size_t> Receive(std::span<uint8_t> buffer, int timeout_ms, sockaddr_in* from, bool* truncated = nullptr);
+  Result<size_t> Receive(std::span<uint8_t> buffer,
+                         int timeout_ms,
+                         sockaddr_in* from,
+                         bool* truncated = nullptr);
   Status SendTo(std::span<const uint8_t> datagram, const sockaddr_in& to);
 
   uint16_t local_port() const;

@@ -1,0 +1,344 @@
+// The live appliance end to end over loopback UDP: a NatNet server replaying the bundled take
+// (damaged as networks and servers damage streams) into the pipeline, its counters, the labeling,
+// the recorded session, and recovery after the process is killed.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "mimic/app/frame_sequence.h"
+#include "mimic/app/live_pipeline.h"
+#include "mimic/app/natnet_replay.h"
+#include "mimic/app/session_recording.h"
+#include "mimic/capture/c3d_reader.h"
+#include "mimic/capture/natnet_client.h"
+#include "mimic/capture/natnet_server.h"
+#include "mimic/capture/replay_source.h"
+#include "support/ict_rig.h"
+#include "support/temp_dir.h"
+
+namespace mimic::app {
+namespace {
+
+const std::filesystem::path kAssets = MIMIC_ASSET_DIR;
+const std::filesystem::path kTake = kAssets / "takes" / "facial-sing.c3d";
+constexpr int64_t kTakeFrames = 3000;
+
+uint16_t FreePort() {
+  auto probe = capture::UdpSocket::Bind("127.0.0.1", 0);
+  EXPECT_TRUE(probe.ok());
+  return probe.ok() ? probe->local_port() : 0;
+}
+
+TEST(FrameSequence, CountsGapsLateFramesDuplicatesAndRestarts) {
+  FrameSequence s;
+  EXPECT_EQ(s.Classify(1000), FrameSequence::Kind::kFirst);
+  EXPECT_EQ(s.Classify(1001), FrameSequence::Kind::kInOrder);
+  EXPECT_EQ(s.Classify(1004), FrameSequence::Kind::kInOrder);  // 1002, 1003 missing
+  EXPECT_EQ(s.counts().missing, 2);
+  EXPECT_EQ(s.Classify(1002), FrameSequence::Kind::kOutOfOrder);  // a late one fills its hole
+  EXPECT_EQ(s.counts().missing, 1);
+  EXPECT_EQ(s.Classify(1002), FrameSequence::Kind::kDuplicate);
+  EXPECT_EQ(s.Classify(1004), FrameSequence::Kind::kDuplicate);
+  EXPECT_EQ(s.Classify(999), FrameSequence::Kind::kOutOfOrder);  // before the run's first frame
+  // More than kMaxLateFrames behind the newest: the sender started over.
+  EXPECT_EQ(s.Classify(5), FrameSequence::Kind::kRestart);
+  EXPECT_EQ(s.first_of_run(), 5);
+  EXPECT_EQ(s.Classify(6), FrameSequence::Kind::kInOrder);
+  const FrameSequenceCounts& c = s.counts();
+  EXPECT_EQ(c.received, 9);
+  EXPECT_EQ(c.duplicates, 2);
+  EXPECT_EQ(c.out_of_order, 2);
+  EXPECT_EQ(c.restarts, 1);
+  EXPECT_EQ(c.missing, 1);
+}
+
+TEST(NatNetClientServer, ConnectLearnsTheVersionAndUnicastGetsFrames) {
+  const uint16_t data_port = FreePort(), command_port = FreePort();
+  capture::NatNetServerOptions server_options;
+  server_options.destination = {"127.0.0.1", data_port};
+  server_options.command_port = command_port;
+  server_options.local_ip = "127.0.0.1";
+  server_options.version = {4, 1, 0, 0};
+  natnet::ModelDefinitions models;
+  models.marker_sets.push_back({"face", {"a", "b"}});
+  auto server = capture::NatNetServer::Open(server_options, models);
+  ASSERT_TRUE(server.ok()) << server.status().ToString();
+
+  capture::NatNetClientOptions client_options;
+  client_options.server = {"127.0.0.1", data_port};
+  client_options.command_port = command_port;
+  client_options.unicast = true;  // frames come to the command socket, kept alive
+  client_options.keep_alive_s = 0.05;
+  auto client = capture::NatNetClient::Open(client_options);
+  ASSERT_TRUE(client.ok()) << client.status().ToString();
+  EXPECT_FALSE((*client)->version_confirmed());
+
+  natnet::FrameOfData sent, received;
+  sent.labeled_markers.push_back(
+      {int32_t(50001), Eigen::Vector3f(0.1f, 0.2f, 0.3f), 0.01f, natnet::kUnlabeled, 0.0002f});
+  capture::NatNetDatagram datagram;
+  int frames = 0;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  while (frames < 3 && std::chrono::steady_clock::now() < deadline) {
+    sent.frame_number += 1;
+    ASSERT_TRUE((*server)->Send(&sent).ok());
+    for (int i = 0; i < 5; ++i) {
+      auto got = (*client)->Receive(&datagram, 20);
+      ASSERT_TRUE(got.ok()) << got.status().ToString();
+      if (!*got) continue;
+      Status error;
+      if ((*client)->Handle(datagram, &received, &error) == capture::NatNetClient::Kind::kFrame &&
+          datagram.on_command_socket) {
+        ++frames;
+        EXPECT_EQ(received.labeled_markers.size(), 1u);
+        EXPECT_FLOAT_EQ(received.labeled_markers[0].position_m.y(), 0.2f);
+      }
+    }
+  }
+  EXPECT_EQ(frames, 3) << "unicast frames did not arrive";
+  ASSERT_TRUE((*client)->version_confirmed());
+  EXPECT_EQ((*client)->version(), (natnet::Version{4, 1, 0, 0}));
+  ASSERT_EQ((*client)->model_definitions().marker_sets.size(), 1u);
+  EXPECT_EQ((*client)->model_definitions().marker_sets[0].marker_names[1], "b");
+  EXPECT_GT((*client)->counters().keep_alives_sent, 0);
+}
+
+TEST(NatNetClient, SaysWhatToCheckWhenNothingArrives) {
+  capture::NatNetClientOptions options;
+  options.server = {"127.0.0.1", FreePort()};
+  options.multicast_group = "239.255.42.99";
+  auto client = capture::NatNetClient::Open(options);
+  if (!client.ok()) GTEST_SKIP() << "no multicast here: " << client.status().ToString();
+  const std::vector<std::string> lines = (*client)->Diagnose(4.2);
+  std::string text;
+  for (const auto& l : lines) text += l + "\n";
+  EXPECT_NE(text.find("no frames for 4.2 s"), std::string::npos) << text;
+  EXPECT_NE(text.find("nothing at all has arrived"), std::string::npos) << text;
+  EXPECT_NE(text.find("--interface"), std::string::npos) << text;
+  EXPECT_NE(text.find("has not answered"), std::string::npos) << text;
+}
+
+struct LiveRun {
+  NatNetReplayCounts sent;
+  std::unique_ptr<LivePipeline> pipeline;
+};
+
+// Streams the bundled take (`speed` times real time) into a live pipeline with the take's
+// template (or none: points only), recording into `record_dir` when given.
+LiveRun RunTake(const StreamFaults& faults,
+                double speed,
+                bool with_template,
+                const std::filesystem::path& record_dir = {}) {
+  LiveRun run;
+  const uint16_t data_port = FreePort(), command_port = FreePort();
+  LiveOptions options;
+  options.natnet.server = {"127.0.0.1", data_port};
+  options.natnet.command_port = command_port;
+  options.record_dir = record_dir;
+  if (with_template) {
+    auto marker_template = tracking::ReadTemplateCsv(kAssets / "takes" / "facial-sing.template.csv");
+    EXPECT_TRUE(marker_template.ok()) << marker_template.status().ToString();
+    options.marker_template = *marker_template;
+    options.rig = &testing::ShippedIctRig();
+  }
+  auto pipeline = LivePipeline::Create(std::move(options));
+  EXPECT_TRUE(pipeline.ok()) << pipeline.status().ToString();
+  if (!pipeline.ok()) return run;
+  run.pipeline = std::move(pipeline.value());
+  EXPECT_TRUE(run.pipeline->Start().ok());
+  NatNetReplayOptions replay;
+  replay.server.destination = {"127.0.0.1", data_port};
+  replay.server.command_port = command_port;
+  replay.server.local_ip = "127.0.0.1";
+  replay.speed = speed;
+  replay.faults = faults;
+  std::atomic<bool> stop{false};
+  auto sent = ReplayToNatNet(kTake, replay, stop);
+  EXPECT_TRUE(sent.ok()) << sent.status().ToString();
+  if (sent.ok()) run.sent = *sent;
+  // Everything sent has arrived once the counters stop moving.
+  int64_t last = -1;
+  while (run.pipeline->counters().datagrams.load() != last) {
+    last = run.pipeline->counters().datagrams.load();
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  EXPECT_TRUE(run.pipeline->Stop().ok());
+  return run;
+}
+
+// The damage all at once: every counter is exact, labeling holds, and the record keeps
+// every frame that arrived, in its place.
+TEST(LivePipeline, DamagedStreamCountsExactlyAndRecordsEveryFrameThatArrived) {
+  mimic::testing::TempDir dir;
+  StreamFaults faults;
+  faults.loss = 0.05;
+  faults.duplicate = 0.02;
+  faults.reorder = 0.02;
+  faults.truncate = 0.01;
+  faults.garbage = 0.01;
+  faults.seed = 7;
+  const LiveRun run = RunTake(faults, 5.0, true, dir / "session");
+  ASSERT_NE(run.pipeline, nullptr);
+  const NatNetReplayCounts& sent = run.sent;
+  const LiveCounters& c = run.pipeline->counters();
+  EXPECT_EQ(sent.frames, kTakeFrames);
+  EXPECT_GT(sent.lost, 100);
+  EXPECT_GT(sent.duplicated, 20);
+  EXPECT_GT(sent.reordered, 20);
+  // Two commands answered (server info, model definitions) besides the stream.
+  EXPECT_EQ(c.datagrams.load(), sent.datagrams + 2);
+  EXPECT_EQ(c.decode_errors.load(), sent.truncated + sent.garbage);
+  EXPECT_EQ(c.frames.load(), kTakeFrames - sent.lost - sent.truncated + sent.duplicated);
+  EXPECT_EQ(c.duplicates.load(), sent.duplicated);
+  EXPECT_EQ(c.out_of_order.load(), sent.reordered);
+  EXPECT_EQ(c.missing.load(), sent.lost + sent.truncated);
+  EXPECT_EQ(c.restarts.load(), 0);
+  EXPECT_EQ(c.recorded_datagrams.load(), c.datagrams.load());
+  EXPECT_EQ(c.record_dropped.load(), 0);
+  EXPECT_TRUE(c.acquired.load());
+  EXPECT_EQ(c.acquisitions.load(), 1);
+  // Tracked frames = received, less duplicates and late ones, less what the pipeline dropped.
+  EXPECT_EQ(c.processed.load() + c.dropped.load(), c.frames.load() - sent.duplicated - sent.reordered);
+
+  auto raw = capture::ReadC3d(dir / "session" / kRawC3dName);
+  ASSERT_TRUE(raw.ok()) << raw.status().ToString();
+  EXPECT_EQ(raw->session.frame_count(), kTakeFrames);
+  EXPECT_EQ(raw->session.first_frame_number, 1);
+  int64_t frames_with_points = 0;
+  for (int64_t f = 0; f < raw->session.frame_count(); ++f) {
+    const auto markers = raw->session.Frame(f);
+    frames_with_points +=
+        std::any_of(markers.begin(), markers.end(), [](const MarkerPoint& m) { return m.valid; });
+  }
+  // Every frame number that arrived intact, the late ones in their place.
+  EXPECT_EQ(frames_with_points, kTakeFrames - sent.lost - sent.truncated);
+  auto labeled = capture::ReadC3d(dir / "session" / kLabeledC3dName);
+  ASSERT_TRUE(labeled.ok()) << labeled.status().ToString();
+  EXPECT_EQ(labeled->session.labels.size(), 37u);
+  EXPECT_EQ(labeled->session.frame_count(), kTakeFrames);
+}
+
+// A sender that restarts with lower frame numbers, then pauses for 10 s: the pipeline counts the
+// restart, picks the stream up again after the silence and keeps labeling.
+TEST(LivePipeline, SenderRestartAndTenSecondPauseAreRecoveredFrom) {
+  mimic::testing::TempDir dir;
+  StreamFaults faults;
+  faults.restart_after_frames = 1000;
+  faults.pause_after_frames = 1500;
+  faults.pause_s = 10.0;
+  const LiveRun run = RunTake(faults, 5.0, true, dir / "session");
+  ASSERT_NE(run.pipeline, nullptr);
+  const LiveCounters& c = run.pipeline->counters();
+  EXPECT_EQ(run.sent.restarts, 1);
+  EXPECT_EQ(c.restarts.load(), 1);
+  EXPECT_EQ(c.frames.load(), kTakeFrames);
+  EXPECT_EQ(c.missing.load(), 0);
+  EXPECT_TRUE(c.acquired.load());
+  auto raw = capture::ReadC3d(dir / "session" / kRawC3dName);
+  ASSERT_TRUE(raw.ok()) << raw.status().ToString();
+  // The restart continues the file: all frames, in the order they came.
+  EXPECT_EQ(raw->session.frame_count(), kTakeFrames);
+  ASSERT_EQ(raw->session.events.size(), 1u);
+  EXPECT_EQ(raw->session.events[0].label, "stream restarted");
+}
+
+TEST(LivePipeline, WithoutATemplateItReceivesRecordsAndShowsThePoints) {
+  mimic::testing::TempDir dir;
+  const LiveRun run = RunTake({}, 10.0, false, dir / "session");
+  ASSERT_NE(run.pipeline, nullptr);
+  EXPECT_EQ(run.pipeline->counters().frames.load(), kTakeFrames);
+  EXPECT_TRUE(run.pipeline->UpdateShown());
+  EXPECT_GT(run.pipeline->shown().captured_mm.size(), 30u);
+  EXPECT_TRUE(run.pipeline->shown().positions_mm.empty());
+  EXPECT_TRUE(std::filesystem::exists(dir / "session" / kRawC3dName));
+  EXPECT_FALSE(std::filesystem::exists(dir / "session" / kLabeledC3dName));
+}
+
+// `mimic live --record` killed with SIGKILL mid-session: `mimic recover` rebuilds both C3D files
+// with every frame that arrived until at most 1 s before the kill.
+TEST(LiveRecording, RecoverAfterSigkillKeepsAllButTheLastSecond) {
+  mimic::testing::TempDir dir;
+  const std::filesystem::path session = dir / "session";
+  const uint16_t data_port = FreePort(), command_port = FreePort();
+  const std::string natnet = "udp://127.0.0.1:" + std::to_string(data_port);
+  const std::string command = std::to_string(command_port);
+  const std::string template_path = (kAssets / "takes" / "facial-sing.template.csv").string();
+  std::vector<std::string> args = {MIMIC_BINARY,
+                                   "live",
+                                   "--natnet",
+                                   natnet,
+                                   "--command-port",
+                                   command,
+                                   "--template",
+                                   template_path,
+                                   "--record",
+                                   session.string(),
+                                   "--headless",
+                                   "--duration",
+                                   "60"};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  pid_t child = 0;
+  ASSERT_EQ(posix_spawn(&child, MIMIC_BINARY, &actions, nullptr, argv.data(), environ), 0);
+  posix_spawn_file_actions_destroy(&actions);
+  // The journals exist once the pipeline is set up and listening.
+  const auto ready_by = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!std::filesystem::exists(session / kLabeledJournalName) &&
+         std::chrono::steady_clock::now() < ready_by) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(std::filesystem::exists(session / kLabeledJournalName));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+
+  NatNetReplayOptions replay;
+  replay.server.destination = {"127.0.0.1", data_port};
+  replay.server.command_port = command_port;
+  replay.server.local_ip = "127.0.0.1";
+  std::atomic<bool> stop{false};
+  std::atomic<int64_t> sent{0};
+  std::jthread sender([&] {
+    (void)ReplayToNatNet(kTake, replay, stop, [&](const NatNetReplayCounts& c) { sent = c.frames; });
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const int64_t sent_a_second_before_the_kill = sent.load();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  ASSERT_EQ(::kill(child, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  EXPECT_TRUE(WIFSIGNALED(status));
+  stop = true;
+  sender.join();
+  ASSERT_GT(sent_a_second_before_the_kill, 50);
+  EXPECT_FALSE(std::filesystem::exists(session / kRawC3dName));
+
+  const std::string recover =
+      std::string(MIMIC_BINARY) + " recover " + session.string() + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(recover.c_str()), 0);
+  for (const char* name : {kRawC3dName, kLabeledC3dName}) {
+    auto take = capture::ReadC3d(session / name);
+    ASSERT_TRUE(take.ok()) << take.status().ToString();
+    int64_t frames_with_points = 0;
+    for (int64_t f = 0; f < take->session.frame_count(); ++f) {
+      const auto markers = take->session.Frame(f);
+      frames_with_points +=
+          std::any_of(markers.begin(), markers.end(), [](const MarkerPoint& m) { return m.valid; });
+    }
+    EXPECT_GE(frames_with_points, sent_a_second_before_the_kill) << name;
+    EXPECT_EQ(take->session.first_frame_number, 1) << name;
+  }
+}
+
+}  // namespace
+}  // namespace mimic::app
