@@ -1,7 +1,7 @@
 // The live pipeline's figures end to end, over loopback UDP with the shipped layout (99 face and 7
 // headband markers) driving the full head: the bare UDP floor, the latencies at 120 fps, the highest
 // input rate taken without a drop, and (MIMIC_BENCH_LONG_SECONDS) the memory of a long recorded
-// session. Not Google Benchmark: the pipeline is three threads and is measured as a whole. Prints
+// session. Not Google Benchmark: the pipeline runs its own threads and is measured as a whole. Prints
 // Markdown tables.
 //
 //   MIMIC_BENCH_SECONDS       the floor and the 120 fps run (default 20)

@@ -5,7 +5,7 @@ add_library(mimic_test_support INTERFACE)
 target_include_directories(mimic_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 
 mimic_add_test(core_test
-  SOURCES core/session_test.cc core/status_test.cc core/spsc_ring_test.cc
+  SOURCES core/session_test.cc core/status_test.cc core/spsc_ring_test.cc core/triple_buffer_test.cc
   DEPS mimic::core mimic_test_support)
 
 mimic_add_test(capture_test

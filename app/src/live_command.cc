@@ -65,11 +65,35 @@ class TomlOrJsonConfig : public CLI::ConfigTOML {
   }
 };
 
-std::string Fixed(double value, int decimals) {
-  char text[64];
-  std::snprintf(text, sizeof text, "%.*f", decimals, value);
-  return text;
+// Sets every option the file names that the command line did not give.
+Status ApplyConfigFile(const std::string& path, CLI::App* cmd) {
+  std::ifstream file(path);
+  if (!file) return NotFound(path + ": cannot open the config file");
+  std::vector<CLI::ConfigItem> items;
+  try {
+    items = TomlOrJsonConfig().from_config(file);
+  } catch (const CLI::Error& e) {
+    return InvalidArgument(path + ": " + e.what());
+  }
+  for (const CLI::ConfigItem& item : items) {
+    if (!item.parents.empty()) return InvalidArgument(path + ": sections are not used; '" + item.name + "' is in one");
+    CLI::Option* option = nullptr;
+    try {
+      option = cmd->get_option("--" + item.name);
+    } catch (const CLI::OptionNotFound&) {
+      return InvalidArgument(path + ": unknown option '" + item.name + "'");
+    }
+    if (option->count() > 0 || item.name == "config") continue;  // the command line wins
+    try {
+      option->add_result(item.inputs);
+      option->run_callback();
+    } catch (const CLI::Error& e) {
+      return InvalidArgument(path + ": " + item.name + ": " + e.what());
+    }
+  }
+  return Status::Ok();
 }
+
 
 // `face` is the shipped face, loaded when there is a template to drive it with.
 Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* face) {
@@ -213,16 +237,24 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
     return g_interrupted.load() || (args.duration_s > 0.0 && elapsed_s() >= args.duration_s) ||
            (finished && finished());
   };
-  double next_report_s = 1.0;
-  std::vector<std::string> last_problems;
+  double next_report_s = 1.0, next_problems_s = 0.0;
+  size_t last_problem_count = 0;
   auto report = [&] {
     if (elapsed_s() < next_report_s) return;
     next_report_s += 1.0;
     std::cout << HealthLine(pipeline, elapsed_s()) << "\n";
-    std::vector<std::string> problems = pipeline.Problems();
-    if (problems != last_problems) {
-      for (const std::string& p : problems) std::cout << "  ! " << p << "\n";
-      last_problems = std::move(problems);
+    // Problems when they change, and as a reminder every 10 s while they last.
+    const std::vector<std::string> problems = pipeline.Problems();
+    if (problems.size() != last_problem_count || (!problems.empty() && elapsed_s() >= next_problems_s)) {
+      for (const std::string& p : problems) {
+        std::string indented = p;
+        for (size_t at = indented.find('\n'); at != std::string::npos; at = indented.find('\n', at + 6)) {
+          indented.replace(at, 1, "\n    ");
+        }
+        std::cout << "  ! " << indented << "\n";
+      }
+      last_problem_count = problems.size();
+      next_problems_s = elapsed_s() + 10.0;
     }
     std::cout.flush();
   };
@@ -253,7 +285,6 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
         }
         hud.lines.clear();
         for (auto& [label, value] : pipeline.HealthLines()) hud.lines.push_back({label, value, false});
-        hud.lines.push_back({"viewer", Fixed((*window)->fps(), 0) + " fps", false});
         hud.problems = pipeline.Problems();
         const viewer::FaceFrame frame = view.Make(shown, rig, (*window)->toggles().muscles);
         if (!(*window)->Frame(frame, &hud)) break;
@@ -348,9 +379,9 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
   auto* cmd =
       cli.add_subcommand("live", "Receive a NatNet marker stream, track, retarget and show the face live");
   static LiveArgs args;
-  cmd->config_formatter(std::make_shared<TomlOrJsonConfig>());
-  cmd->set_config(
-      "--config", "", "Options from a TOML or JSON file (keys as the long flags); flags override it");
+  static std::string config_path;
+  cmd->add_option("--config", config_path, "Options from a TOML or JSON file (keys as the long flags); flags override it")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--natnet", args.natnet, "The server: udp://HOST:DATA_PORT")->capture_default_str();
   cmd->add_option(
       "--template", args.template_path, "The actor's neutral markers (template.csv) to label and drive");
@@ -379,7 +410,13 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
       "--stats", args.stats_path, "Write counters and latency percentiles to this JSON file on exit");
   cmd->add_option("--delay-ms", args.delay_ms, "Show the face this much later (delayed visual feedback)")
       ->check(CLI::Range(0.0, 10000.0));
-  cmd->callback([exit_code] { *exit_code = RunLive(args); });
+  cmd->callback([cmd, exit_code] {
+    if (!config_path.empty()) {
+      Status applied = ApplyConfigFile(config_path, cmd);
+      if (!applied.ok()) return FailureReporter("mimic live", exit_code)(applied);
+    }
+    *exit_code = RunLive(args);
+  });
 }
 
 void AddRecoverCommand(CLI::App& cli, int* exit_code) {

@@ -542,7 +542,12 @@ std::vector<std::string> LivePipeline::Problems() const {
   std::vector<std::string> problems;
   {
     std::lock_guard lock(m.text_mutex);
-    problems = m.diagnosis;
+    // One problem: the headline, then what to check, a line each.
+    if (!m.diagnosis.empty()) {
+      std::string text = m.diagnosis[0];
+      for (size_t i = 1; i < m.diagnosis.size(); ++i) text += "\n" + m.diagnosis[i];
+      problems.push_back(std::move(text));
+    }
     if (!m.receive_error.empty()) problems.push_back("receiving: " + m.receive_error);
     if (counters_.recording_failed.load()) problems.push_back("RECORDING STOPPED: " + m.record_error);
   }

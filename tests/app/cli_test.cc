@@ -111,20 +111,52 @@ TEST(MimicCli, ConvertWritesEachFormat) {
   EXPECT_NE(bad.output.find("unknown output format"), std::string::npos);
 }
 
-TEST(MimicCli, DemoReplaysAndRecordsTheBundledTake) {
+TEST(MimicCli, DemoStreamsTheBundledTakeThroughTheLiveAppliance) {
   mimic::testing::TempDir dir;
-  const CliRun run = Mimic({"demo", "--speed", "0", "--out", dir.path().string()});
+  const CliRun run = Mimic({"demo", "--speed", "5", "--no-video", "--out", dir.path().string()});
   ASSERT_EQ(run.exit_code, 0) << run.output;
   EXPECT_NE(run.output.find("replayed 3000 frames"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("dropped 0"), std::string::npos) << run.output;
-  int takes = 0;
+  EXPECT_NE(run.output.find("3000 frames received at 100 Hz"), std::string::npos) << run.output;
+  std::ifstream stats_file(dir / "stats.json");
+  const auto stats = nlohmann::json::parse(stats_file, nullptr, false);
+  ASSERT_FALSE(stats.is_discarded()) << run.output;
+  EXPECT_EQ(stats["frames"], 3000);
+  EXPECT_EQ(stats["missing"], 0);
+  EXPECT_EQ(stats["acquisitions"], 1);
+  int sessions = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
-    auto take = mimic::capture::ReadC3d(entry.path());
-    ASSERT_TRUE(take.ok()) << take.status().ToString();
-    EXPECT_EQ(take->session.frame_count(), 3000);
-    ++takes;
+    if (!entry.is_directory()) continue;
+    ++sessions;
+    for (const char* name : {"raw.c3d", "labeled.c3d"}) {
+      auto take = mimic::capture::ReadC3d(entry.path() / name);
+      ASSERT_TRUE(take.ok()) << take.status().ToString();
+      EXPECT_EQ(take->session.frame_count(), 3000) << name;
+    }
   }
-  EXPECT_EQ(takes, 1);
+  EXPECT_EQ(sessions, 1);
+}
+
+// A lab's set-up in one file, TOML or JSON; the command line overrides it. With nothing
+// streaming, the log says what was tried and what to check.
+TEST(MimicCli, LiveTakesItsOptionsFromAConfigFileAndDiagnosesSilence) {
+  mimic::testing::TempDir dir;
+  {
+    std::ofstream json(dir / "lab.json");
+    json << R"({"natnet": "udp://127.0.0.1:47999", "command-port": 47998, "headless": true, "duration": 3.5,
+                "stats": ")" << (dir / "stats.json").string() << R"("})";
+    std::ofstream toml(dir / "lab.toml");
+    toml << "natnet = \"udp://127.0.0.1:47997\"\ncommand-port = 47996\nheadless = true\nduration = 600\n";
+  }
+  const CliRun json = Mimic({"live", "--config", (dir / "lab.json").string()});
+  ASSERT_EQ(json.exit_code, 0) << json.output;
+  EXPECT_NE(json.output.find("no frames for"), std::string::npos) << json.output;
+  EXPECT_NE(json.output.find("nothing at all has arrived"), std::string::npos) << json.output;
+  EXPECT_NE(json.output.find("has not answered"), std::string::npos) << json.output;
+  EXPECT_TRUE(std::filesystem::exists(dir / "stats.json"));
+  // The TOML file says 600 s; the flag wins.
+  const CliRun toml = Mimic({"live", "--config", (dir / "lab.toml").string(), "--duration", "1"});
+  ASSERT_EQ(toml.exit_code, 0) << toml.output;
+  EXPECT_NE(toml.output.find("127.0.0.1:47996"), std::string::npos) << toml.output;
 }
 
 TEST(MimicCli, HelpListsTheCommands) {

@@ -5,15 +5,19 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <bit>
 #include <cstdio>
-#include <cstring>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <optional>
 #include <regex>
+#include <span>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "support/pcapng.h"
@@ -43,8 +47,7 @@ std::span<const uint8_t> Payload(std::span<const uint8_t> datagram, MessageId id
 const Version kV3{3, 0, 0, 0};
 
 // Little-endian payloads built by hand, for layouts no encoder writes.
-class Bytes {
- public:
+struct Bytes {
   template <typename T>
   Bytes& Add(T value) {
     const auto bits = std::bit_cast<

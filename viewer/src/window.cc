@@ -67,25 +67,6 @@ Result<std::unique_ptr<ViewerWindow>> ViewerWindow::Create(const face::FaceMesh&
   if (!renderer.ok()) return renderer.status();
   viewer->renderer_ = std::move(*renderer);
 
-  // Our callbacks feed ImGui first, then act on what it does not want.
-  glfwSetWindowUserPointer(window, viewer.get());
-  glfwSetKeyCallback(window, [](GLFWwindow* w, int key, int scancode, int action, int mods) {
-    ImGui_ImplGlfw_KeyCallback(w, key, scancode, action, mods);
-    if (action == GLFW_PRESS && !ImGui::GetIO().WantCaptureKeyboard) Self(w)->HandleKey(key);
-  });
-  glfwSetMouseButtonCallback(window, [](GLFWwindow* w, int button, int action, int mods) {
-    ImGui_ImplGlfw_MouseButtonCallback(w, button, action, mods);
-    Self(w)->OnMouseButton(button, action);
-  });
-  glfwSetCursorPosCallback(window, [](GLFWwindow* w, double x, double y) { Self(w)->OnCursor(x, y); });
-  glfwSetScrollCallback(window, [](GLFWwindow* w, double x_steps, double y_steps) {
-    ImGui_ImplGlfw_ScrollCallback(w, x_steps, y_steps);
-    Self(w)->OnScroll(y_steps);
-  });
-  glfwSetCharCallback(window, ImGui_ImplGlfw_CharCallback);
-  glfwSetWindowFocusCallback(window, ImGui_ImplGlfw_WindowFocusCallback);
-  glfwSetCursorEnterCallback(window, ImGui_ImplGlfw_CursorEnterCallback);
-
   IMGUI_CHECKVERSION();
   viewer->imgui_ = ImGui::CreateContext();
   ImGuiIO& io = ImGui::GetIO();
@@ -111,8 +92,26 @@ Result<std::unique_ptr<ViewerWindow>> ViewerWindow::Create(const face::FaceMesh&
   viewer->imgui_opengl_ = ImGui_ImplOpenGL3_Init("#version 330 core");
   if (!viewer->imgui_opengl_) return FailedPrecondition("viewer: ImGui's OpenGL 3 backend did not start");
 
+  // Our callbacks feed ImGui first, then act on what it does not want.
+  glfwSetWindowUserPointer(window, viewer.get());
+  glfwSetKeyCallback(window, [](GLFWwindow* w, int key, int scancode, int action, int mods) {
+    ImGui_ImplGlfw_KeyCallback(w, key, scancode, action, mods);
+    if (action == GLFW_PRESS && !ImGui::GetIO().WantCaptureKeyboard) Self(w)->HandleKey(key);
+  });
+  glfwSetMouseButtonCallback(window, [](GLFWwindow* w, int button, int action, int mods) {
+    ImGui_ImplGlfw_MouseButtonCallback(w, button, action, mods);
+    Self(w)->OnMouseButton(button, action);
+  });
+  glfwSetCursorPosCallback(window, [](GLFWwindow* w, double x, double y) { Self(w)->OnCursor(x, y); });
+  glfwSetScrollCallback(window, [](GLFWwindow* w, double x_steps, double y_steps) {
+    ImGui_ImplGlfw_ScrollCallback(w, x_steps, y_steps);
+    Self(w)->OnScroll(y_steps);
+  });
+  glfwSetCharCallback(window, ImGui_ImplGlfw_CharCallback);
+  glfwSetWindowFocusCallback(window, ImGui_ImplGlfw_WindowFocusCallback);
+  glfwSetCursorEnterCallback(window, ImGui_ImplGlfw_CursorEnterCallback);
+
   viewer->second_start_s_ = glfwGetTime();
-  viewer->last_click_s_ = -std::numeric_limits<double>::infinity();
   return viewer;
 }
 

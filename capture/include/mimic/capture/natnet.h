@@ -200,7 +200,8 @@ struct ModelDefinitions {
 // and byte offset in the payload: "frame of data: labeled marker 3 of 6: byte 212: needs 26 bytes,
 // 10 left". A count beyond what the payload can hold is an error before anything is allocated.
 // On an error `out` holds what was decoded before it. Versions outside 2.0 to 4.x are Unsupported,
-// as is a model description this version gives neither a layout nor a byte count for.
+// as is a model description this version gives neither a layout nor a byte count for. 4.2 and
+// later are read as 4.1, skipping whatever their byte counts cover beyond it.
 Status DecodeFrameOfData(std::span<const uint8_t> payload, const Version& version, FrameOfData* out);
 Status DecodeServerInfo(std::span<const uint8_t> payload, ServerInfo* out);
 Status DecodeModelDefinitions(std::span<const uint8_t> payload,

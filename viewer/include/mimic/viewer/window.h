@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -118,7 +119,7 @@ class ViewerWindow {
 
   int dragging_button_ = -1;  // GLFW_MOUSE_BUTTON_*, or -1
   Eigen::Vector2d cursor_ = Eigen::Vector2d::Zero();
-  double last_click_s_ = -1.0;
+  double last_click_s_ = -std::numeric_limits<double>::infinity();
 
   double second_start_s_ = 0.0;
   int frames_this_second_ = 0;
