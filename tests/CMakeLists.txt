@@ -26,7 +26,7 @@ add_dependencies(app_test mimic)
 # The live appliance over loopback UDP: its threads also run under TSan in CI.
 mimic_add_test(live_test
   SOURCES app/live_test.cc
-  DEPS mimic_app_render mimic::capture mimic_test_support)
+  DEPS mimic_app_render mimic::capture mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(live_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
   MIMIC_BINARY="$<TARGET_FILE:mimic>")
 add_dependencies(live_test mimic)

@@ -137,7 +137,7 @@ Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* fac
 
 // What the screen shows of a ShownFrame: missing markers left out.
 struct FaceView {
-  std::vector<Eigen::Vector3f> virtual_dots, captured_dots;
+  std::vector<Eigen::Vector3f> normals, virtual_dots, captured_dots;
   std::vector<viewer::OverlayMesh> muscles;
 
   viewer::FaceFrame Make(const ShownFrame& shown, const face::FaceRig* rig, bool with_muscles) {
@@ -155,9 +155,14 @@ struct FaceView {
         muscles.push_back({shown.muscle_positions_mm[m], rig->muscles()[m].triangles, false});
       }
     }
+    if (rig != nullptr && !shown.positions_mm.empty()) {
+      face::ComputeVertexNormals(shown.positions_mm, rig->mesh().triangles, &normals);
+    } else {
+      normals.clear();
+    }
     viewer::FaceFrame frame;
     frame.positions_mm = shown.positions_mm;
-    frame.normals = shown.normals;
+    frame.normals = normals;
     frame.muscles = muscles;
     frame.markers_mm = virtual_dots;
     frame.captured_markers_mm = captured_dots;
@@ -227,6 +232,9 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
   g_interrupted = false;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
+  // A file-size limit then fails the recorder's write (recording stops loudly) instead of
+  // killing the appliance.
+  std::signal(SIGXFSZ, SIG_IGN);
   if (Status started = pipeline.Start(); !started.ok()) return fail(started);
 
   const auto start = std::chrono::steady_clock::now();

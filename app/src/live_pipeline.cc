@@ -24,7 +24,13 @@ using capture::SteadyNowNs;
 
 // The most points a frame is prepared for without allocating; larger frames still work.
 constexpr size_t kPointsPrepared = 1024;
-constexpr size_t kDatagramPrepared = 4096;
+// Recorder slots hold a datagram this large without allocating: a NatNet 3 frame of 200 markers
+// in both lists. Larger ones grow their slot once.
+constexpr size_t kDatagramPrepared = 8192;
+constexpr size_t kRecordSlots = 8192;  // 68 s at 120 Hz, 8 s at 1 kHz
+// Frames waiting beyond this many are skipped (and counted as dropped): when processing falls
+// behind, the face stays near the newest frame instead of lagging by a whole queue.
+constexpr size_t kMaxBacklog = 3;
 // How much history the delay line holds at most, in frames.
 constexpr size_t kMaxDelayFrames = 4096;
 
@@ -54,7 +60,6 @@ Status LiveOptions::Validate() const {
     return InvalidArgument("live: a template needs the face rig to drive");
   if (!(delay_ms >= 0.0) || delay_ms > 10'000.0) return InvalidArgument("live: delay_ms must be 0 to 10000");
   if (process_queue_frames < 2) return InvalidArgument("live: process_queue_frames must be >= 2");
-  if (!(record_queue_seconds >= 1.0)) return InvalidArgument("live: record_queue_seconds must be >= 1");
   MIMIC_RETURN_IF_ERROR(tracking.Validate());
   return retarget.Validate();
 }
@@ -82,7 +87,7 @@ struct LivePipeline::Impl {
   bool started = false, stopped = false;
 
   LatencyHistogram tracked_latency, ready_latency, shown_latency;
-  std::atomic<double> fps{0.0};
+  std::atomic<double> fps{0.0}, packets_per_second{0.0};
   std::atomic<int64_t> started_ns{0};
   int64_t shown_frame_arrival_ns = 0;  // display thread
 
@@ -167,11 +172,10 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
   StreamFrame stream_prototype;
   stream_prototype.points.points.resize(kPointsPrepared);
   m.process_ring = std::make_unique<SpscRing<StreamFrame>>(o.process_queue_frames, stream_prototype);
-  const size_t record_slots = size_t(1000.0 * o.record_queue_seconds);
   if (!o.record_dir.empty()) {
     capture::NatNetDatagram datagram_prototype;
     datagram_prototype.bytes.resize(kDatagramPrepared);
-    m.raw_ring = std::make_unique<SpscRing<capture::NatNetDatagram>>(record_slots, datagram_prototype);
+    m.raw_ring = std::make_unique<SpscRing<capture::NatNetDatagram>>(kRecordSlots, datagram_prototype);
     SessionRecorderOptions recorder_options;
     recorder_options.natnet_version = m.client->version();
     recorder_options.version_forced = o.natnet.version.has_value();
@@ -185,7 +189,7 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
     if (labels > 0) {
       LabeledRecord labeled_prototype;
       labeled_prototype.frame.markers.resize(labels);
-      m.labeled_ring = std::make_unique<SpscRing<LabeledRecord>>(record_slots, labeled_prototype);
+      m.labeled_ring = std::make_unique<SpscRing<LabeledRecord>>(kRecordSlots, labeled_prototype);
     }
   }
 
@@ -193,7 +197,6 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
   if (m.retargeter) {
     const size_t vertices = m.retargeter->mesh().rest_positions_mm.size();
     shown_prototype.positions_mm.resize(vertices);
-    shown_prototype.normals.resize(vertices);
     shown_prototype.virtual_markers_mm.resize(labels);
     shown_prototype.captured_mm.resize(labels);
     shown_prototype.marker_mesh_mm.reserve(3 * m.retargeter->setup().marker_mesh.triangles.size());
@@ -229,7 +232,7 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
   StreamFrame decoded;
   decoded.points.points.reserve(kPointsPrepared);
   FrameSequence sequence;
-  int64_t second_start = SteadyNowNs(), frames_at_second = 0;
+  int64_t second_start = SteadyNowNs(), frames_at_second = 0, datagrams_at_second = 0;
   Status error;
   PublishClientStatus(*counters, second_start);
   while (!stop.load(std::memory_order_relaxed)) {
@@ -237,9 +240,12 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
     const int64_t now = SteadyNowNs();
     if (now - second_start >= 1'000'000'000) {
       const int64_t frames_now = counters->frames.load(std::memory_order_relaxed);
-      fps.store(double(frames_now - frames_at_second) * 1e9 / double(now - second_start),
-                std::memory_order_relaxed);
+      const int64_t datagrams_now = counters->datagrams.load(std::memory_order_relaxed);
+      const double seconds = double(now - second_start) * 1e-9;
+      fps.store(double(frames_now - frames_at_second) / seconds, std::memory_order_relaxed);
+      packets_per_second.store(double(datagrams_now - datagrams_at_second) / seconds, std::memory_order_relaxed);
       frames_at_second = frames_now;
+      datagrams_at_second = datagrams_now;
       second_start = now;
       PublishClientStatus(*counters, now);
     }
@@ -331,7 +337,6 @@ void LivePipeline::Impl::FillShown(const tracking::OnlineFrame* tracked,
   out->head_valid = tracked->head_valid;
   retargeter->Drive(capture_mm, valid, &driven);
   out->positions_mm = driven.state.positions_mm;
-  face::ComputeVertexNormals(out->positions_mm, retargeter->mesh().triangles, &out->normals);
   out->virtual_markers_mm = driven.virtual_markers_mm;
   out->muscle_positions_mm = driven.state.muscle_positions_mm;
   CapturedToModel(*retargeter, driven, capture_mm, valid, &out->captured_mm);
@@ -406,6 +411,10 @@ void LivePipeline::Impl::Process(LiveCounters* counters) {
         std::this_thread::sleep_for(std::chrono::microseconds(500));
       }
       continue;
+    }
+    // Behind: skip to the newest frames; tracking bridges the skipped ones like short gaps.
+    while (process_ring->size() > kMaxBacklog && process_ring->TryPop(&in)) {
+      counters->dropped.fetch_add(1, std::memory_order_relaxed);
     }
     const tracking::OnlineFrame* tracked = nullptr;
     int64_t tracked_ns = 0;
@@ -574,7 +583,8 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
     lines.emplace_back("last sender", m.last_sender);
     lines.emplace_back("bitstream", m.bitstream);
   }
-  lines.emplace_back("rate", Fixed(frames_per_second(), 1) + " frames/s");
+  lines.emplace_back("rate", Fixed(frames_per_second(), 1) + " frames/s, " +
+                                 Fixed(m.packets_per_second.load(std::memory_order_relaxed), 1) + " packets/s");
   lines.emplace_back(
       "datagrams",
       std::to_string(c.datagrams.load()) + " (" + std::to_string(c.decode_errors.load()) + " undecodable)");

@@ -62,7 +62,7 @@ Result<std::unique_ptr<NatNetClient>> NatNetClient::Open(const NatNetClientOptio
   auto command_address = ResolveEndpoint({options.server.host, options.resolved_command_port()});
   if (!command_address.ok()) return command_address.status();
   client->command_address_ = *command_address;
-  client->scratch_.resize(kMaxDatagram);
+  client->receive_buffer_.resize(kMaxDatagram);
   client->SendCommands(SteadyNowNs());
   return client;
 }
@@ -106,7 +106,6 @@ void NatNetClient::SendCommands(int64_t now_ns) {
     last_keep_alive_ns_ = now_ns;
     ++counters_.keep_alives_sent;
   }
-  out.resize(kMaxDatagram);
 }
 
 Result<bool> NatNetClient::Receive(NatNetDatagram* out, int timeout_ms) {
@@ -125,14 +124,12 @@ Result<bool> NatNetClient::Receive(NatNetDatagram* out, int timeout_ms) {
   } else {
     socket = &*command_socket_;
   }
-  out->bytes.resize(kMaxDatagram);
-  auto n = socket->Receive(out->bytes, 0, &out->sender, &out->truncated);
+  // Into the fixed buffer, then only the datagram's bytes copied: resizing `out` to 64 KiB first
+  // would zero-fill it every time.
+  auto n = socket->Receive(receive_buffer_, 0, &out->sender, &out->truncated);
   if (!n.ok()) return n.status();
-  if (*n == 0) {
-    out->bytes.clear();
-    return false;
-  }
-  out->bytes.resize(*n);
+  if (*n == 0) return false;
+  out->bytes.assign(receive_buffer_.begin(), receive_buffer_.begin() + long(*n));
   out->arrival_ns = SteadyNowNs();
   out->on_command_socket = socket == &*command_socket_;
   ++counters_.datagrams;

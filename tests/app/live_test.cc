@@ -2,6 +2,7 @@
 // (damaged as networks and servers damage streams) into the pipeline, its counters, the labeling,
 // the recorded session, and recovery after the process is killed.
 #include <fcntl.h>
+#include <sys/resource.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
@@ -11,6 +12,9 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
+#include <fstream>
+#include <functional>
+#include <nlohmann/json.hpp>
 #include <thread>
 
 #include "mimic/app/frame_sequence.h"
@@ -133,10 +137,13 @@ struct LiveRun {
 
 // Streams the bundled take (`speed` times real time) into a live pipeline with the take's
 // template (or none: points only), recording into `record_dir` when given.
+// `configure` may change the options; `during` runs every 100 frames sent.
 LiveRun RunTake(const StreamFaults& faults,
                 double speed,
                 bool with_template,
-                const std::filesystem::path& record_dir = {}) {
+                const std::filesystem::path& record_dir = {},
+                const std::function<void(LiveOptions*)>& configure = {},
+                const std::function<void(LivePipeline&)>& during = {}) {
   LiveRun run;
   const uint16_t data_port = FreePort(), command_port = FreePort();
   LiveOptions options;
@@ -149,6 +156,7 @@ LiveRun RunTake(const StreamFaults& faults,
     options.marker_template = *marker_template;
     options.rig = &testing::ShippedIctRig();
   }
+  if (configure) configure(&options);
   auto pipeline = LivePipeline::Create(std::move(options));
   EXPECT_TRUE(pipeline.ok()) << pipeline.status().ToString();
   if (!pipeline.ok()) return run;
@@ -161,7 +169,9 @@ LiveRun RunTake(const StreamFaults& faults,
   replay.speed = speed;
   replay.faults = faults;
   std::atomic<bool> stop{false};
-  auto sent = ReplayToNatNet(kTake, replay, stop);
+  auto sent = ReplayToNatNet(kTake, replay, stop, [&](const NatNetReplayCounts& c) {
+    if (during && c.frames % 100 == 0) during(*run.pipeline);
+  });
   EXPECT_TRUE(sent.ok()) << sent.status().ToString();
   if (sent.ok()) run.sent = *sent;
   // Everything sent has arrived once the counters stop moving.
@@ -223,7 +233,10 @@ TEST(LivePipeline, DamagedStreamCountsExactlyAndRecordsEveryFrameThatArrived) {
   auto labeled = capture::ReadC3d(dir / "session" / kLabeledC3dName);
   ASSERT_TRUE(labeled.ok()) << labeled.status().ToString();
   EXPECT_EQ(labeled->session.labels.size(), 37u);
-  EXPECT_EQ(labeled->session.frame_count(), kTakeFrames);
+  // Every tracked frame, in its place; the file ends with the last one tracked.
+  EXPECT_EQ(c.recorded_frames.load(), c.processed.load());
+  EXPECT_GE(labeled->session.frame_count(), c.processed.load());
+  EXPECT_LE(labeled->session.frame_count(), raw->session.frame_count());
 }
 
 // A sender that restarts with lower frame numbers, then pauses for 10 s: the pipeline counts the
@@ -248,6 +261,98 @@ TEST(LivePipeline, SenderRestartAndTenSecondPauseAreRecoveredFrom) {
   EXPECT_EQ(raw->session.frame_count(), kTakeFrames);
   ASSERT_EQ(raw->session.events.size(), 1u);
   EXPECT_EQ(raw->session.events[0].label, "stream restarted");
+}
+
+// The labeled markers and the head go on as NatNet 3.0, and the face is shown --delay-ms later.
+TEST(LivePipeline, RestreamsLabeledMarkersAndDelaysTheFaceShown) {
+  const uint16_t restream_port = FreePort();
+  auto listener = capture::UdpSocket::Bind("127.0.0.1", restream_port);
+  ASSERT_TRUE(listener.ok());
+  std::atomic<bool> done{false};
+  std::atomic<int64_t> frames{0}, max_markers{0}, head_tracked{0};
+  std::jthread receiver([&] {
+    std::vector<uint8_t> buffer(65536);
+    natnet::FrameOfData frame;
+    while (!done.load()) {
+      sockaddr_in from{};
+      auto n = listener->Receive(buffer, 50, &from);
+      if (!n.ok() || *n == 0) continue;
+      auto header = natnet::DecodeHeader(std::span(buffer).first(*n));
+      if (!header.ok() || header->id != natnet::MessageId::kFrameOfData) continue;
+      if (!natnet::DecodeFrameOfData(std::span(buffer).subspan(4, header->payload_bytes), {3, 0, 0, 0}, &frame).ok()) {
+        continue;
+      }
+      ++frames;
+      max_markers = std::max<int64_t>(max_markers, int64_t(frame.labeled_markers.size()));
+      if (frame.rigid_bodies.size() == 1 && frame.rigid_bodies[0].tracked) ++head_tracked;
+    }
+  });
+  int64_t shown_checks = 0, shown_too_early = 0;
+  const LiveRun run = RunTake(
+      {}, 2.0, true, {},
+      [&](LiveOptions* options) {
+        options->restream = capture::UdpEndpoint{"127.0.0.1", restream_port};
+        options->delay_ms = 300.0;
+      },
+      [&](LivePipeline& pipeline) {
+        if (!pipeline.UpdateShown()) return;
+        ++shown_checks;
+        const int64_t age_ns = capture::SteadyNowNs() - pipeline.shown().arrival_ns;
+        shown_too_early += age_ns < 290'000'000;
+      });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  done = true;
+  receiver.join();
+  ASSERT_NE(run.pipeline, nullptr);
+  EXPECT_EQ(frames.load(), run.pipeline->counters().processed.load());
+  EXPECT_EQ(max_markers.load(), 37);
+  EXPECT_GT(head_tracked.load(), frames.load() * 9 / 10);
+  EXPECT_GT(shown_checks, 10);
+  EXPECT_EQ(shown_too_early, 0);
+}
+
+// A full disk (here a file-size limit) stops the recording loudly; the face goes on.
+TEST(LiveRecording, DiskErrorStopsTheRecordingNotTheFace) {
+  mimic::testing::TempDir dir;
+  const uint16_t data_port = FreePort(), command_port = FreePort();
+  std::vector<std::string> args = {MIMIC_BINARY, "live", "--natnet", "udp://127.0.0.1:" + std::to_string(data_port),
+                                   "--command-port", std::to_string(command_port), "--record",
+                                   (dir / "session").string(), "--headless", "--duration", "4",
+                                   "--stats", (dir / "stats.json").string()};
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // 200 kB of journal, a second or so of the take, then writes fail with EFBIG.
+    const rlimit limit{200'000, 200'000};
+    ::setrlimit(RLIMIT_FSIZE, &limit);
+    const int null_fd = ::open("/dev/null", O_WRONLY);
+    ::dup2(null_fd, 1);
+    ::dup2(null_fd, 2);
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    ::execv(MIMIC_BINARY, argv.data());
+    ::_exit(127);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  NatNetReplayOptions replay;
+  replay.server.destination = {"127.0.0.1", data_port};
+  replay.server.command_port = command_port;
+  replay.server.local_ip = "127.0.0.1";
+  std::atomic<bool> stop{false};
+  std::jthread sender([&] { (void)ReplayToNatNet(kTake, replay, stop); });
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  stop = true;
+  sender.join();
+  // The session failed (exit 1) but ran its course: the stats say how far the face got.
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 1);
+  std::ifstream stats_file(dir / "stats.json");
+  const auto stats = nlohmann::json::parse(stats_file, nullptr, false);
+  ASSERT_FALSE(stats.is_discarded());
+  EXPECT_TRUE(stats["recording_failed"].get<bool>());
+  EXPECT_GT(stats["processed"].get<int64_t>(), 250);  // well past the point the disk filled
 }
 
 TEST(LivePipeline, WithoutATemplateItReceivesRecordsAndShowsThePoints) {

@@ -39,7 +39,6 @@ struct LiveOptions {
   std::optional<capture::UdpEndpoint> restream;  // labeled markers and the head, as NatNet 3.0
   double delay_ms = 0.0;                         // the face is shown this much later (delayed feedback)
   size_t process_queue_frames = 64;              // receive -> processing
-  double record_queue_seconds = 10.0;            // at 1,000 frames a second
   tracking::OnlineOptions tracking;
   retarget::RetargetOptions retarget;
 
@@ -50,9 +49,9 @@ struct LiveOptions {
 struct ShownFrame {
   int64_t frame_number = 0;
   int64_t arrival_ns = 0, tracked_ns = 0, ready_ns = 0;  // steady clock
-  // The driven head (FaceMesh order, model frame, turned by the head's rotation about its centre)
-  // and its normals; empty without a template.
-  std::vector<Eigen::Vector3f> positions_mm, normals;
+  // The driven head (FaceMesh order, model frame, head motion removed); empty without a template.
+  // Normals are the display's to compute, for the faces it shows.
+  std::vector<Eigen::Vector3f> positions_mm;
   std::vector<std::vector<Eigen::Vector3f>> muscle_positions_mm;  // per rig muscle
   std::vector<Eigen::Vector3f> virtual_markers_mm;                // on the driven skin, model frame
   std::vector<Eigen::Vector3f> captured_mm;  // labeled markers, model frame; or the raw points

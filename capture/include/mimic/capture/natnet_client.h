@@ -104,7 +104,8 @@ class NatNetClient {
   int64_t last_connect_ns_ = 0;
   int64_t last_keep_alive_ns_ = 0;
   bool models_requested_ = false;
-  std::vector<uint8_t> scratch_;
+  std::vector<uint8_t> scratch_;         // commands being sent
+  std::vector<uint8_t> receive_buffer_;  // a datagram's largest size
 };
 
 }  // namespace mimic::capture
