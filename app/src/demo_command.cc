@@ -1,6 +1,8 @@
-// `mimic demo`: the bundled facial take replayed as a NatNet stream over loopback into the live
-// appliance, as a capture system would feed it: tracking from the template, retargeting onto the
-// face, recording. A window when there is a display; otherwise `demo.mp4` and the stats.
+// `mimic demo`: a session streamed as NatNet over loopback into the live appliance, as a capture
+// system would feed it: tracking from the template, retargeting onto the face, recording. The
+// default session is the capture simulator's seeded take on the shipped face and marker layout
+// (106 markers at 120 Hz, with ghosts, overlap duplicates, swaps and occlusions), made at start.
+// A window when there is a display; otherwise `demo.mp4` and the stats.
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <chrono>
@@ -10,8 +12,11 @@
 #include <thread>
 
 #include "commands.h"
+#include "face_render.h"
 #include "live_command.h"
 #include "mimic/app/natnet_replay.h"
+#include "mimic/app/simulation.h"
+#include "mimic/capture/c3d_writer.h"
 #include "mimic/capture/udp.h"
 
 namespace mimic::app {
@@ -20,6 +25,8 @@ namespace {
 struct DemoArgs {
   std::string take;
   std::string template_path;
+  std::string markerset_path;
+  double seconds = 20.0;
   std::string out = "mimic-demo";
   double speed = 1.0;
   bool headless = false;
@@ -35,6 +42,32 @@ std::string SessionName() {
   return name;
 }
 
+// The demo session: the simulator's take at seed 1 with the usual faults, its raw unlabeled points
+// and the template, written into `dir`.
+Status SimulateDemoTake(const std::filesystem::path& dir, double seconds) {
+  auto face = LoadShippedFace();
+  if (!face.ok()) return face.status();
+  auto layout =
+      ReadMarkerLayoutCsv(AssetDir() / "face" / "ict" / "markers.csv", face->mesh->rest_positions_mm.size());
+  if (!layout.ok()) return layout.status();
+  SimulationOptions options;
+  options.seconds = seconds;
+  options.seed = 1;
+  options.faults = FaultLevel::kDefault;
+  MIMIC_RETURN_IF_ERROR(options.Validate());
+  auto simulated = SimulateCapture(*face->rig, *layout, options);
+  if (!simulated.ok()) return simulated.status();
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) return IoError(dir.string() + ": cannot create: " + ec.message());
+  capture::C3dWriteOptions write;
+  write.software = "mimic demo";
+  write.sync_each_flush = false;
+  write.overwrite = true;  // the demo's own scratch take, remade every run
+  MIMIC_RETURN_IF_ERROR(capture::WriteC3d(dir / "raw.c3d", simulated->raw, write));
+  return tracking::WriteTemplateCsv(dir / "template.csv", simulated->marker_template);
+}
+
 // A port nothing listens on now, for the loopback stream.
 Result<uint16_t> FreePort() {
   auto probe = capture::UdpSocket::Bind("127.0.0.1", 0);
@@ -47,22 +80,28 @@ int RunDemo(const DemoArgs& args) {
     std::cerr << "mimic demo: " << status.ToString() << "\n";
     return 1;
   };
-  const std::filesystem::path takes = AssetDir() / "takes";
-  const std::filesystem::path take =
-      args.take.empty() ? takes / "facial-sing.c3d" : std::filesystem::path(args.take);
+  const std::filesystem::path out(args.out);
+  std::filesystem::path take = args.take;
   std::string template_path = args.template_path;
-  if (template_path.empty() && args.take.empty())
-    template_path = (takes / "facial-sing.template.csv").string();
+  std::string markerset_path = args.markerset_path;
+  if (take.empty()) {
+    std::cout << "mimic demo: simulating the demo session (" << args.seconds
+              << " s, 99 face and 7 headband markers at 120 Hz, seed 1, default faults)\n";
+    if (Status made = SimulateDemoTake(out / "take", args.seconds); !made.ok()) return fail(made);
+    take = out / "take" / "raw.c3d";
+    template_path = (out / "take" / "template.csv").string();
+    markerset_path = (AssetDir() / "face" / "ict" / "markerset.json").string();
+  }
   auto data_port = FreePort();
   if (!data_port.ok()) return fail(data_port.status());
   auto command_port = FreePort();
   if (!command_port.ok()) return fail(command_port.status());
 
-  const std::filesystem::path out(args.out);
   LiveArgs live;
   live.natnet = "udp://127.0.0.1:" + std::to_string(*data_port);
   live.command_port = *command_port;
   live.template_path = template_path;
+  live.markerset_path = markerset_path;
   live.record_dir = (out / SessionName()).string();
   live.stats_path = (out / "stats.json").string();
   live.headless = args.headless || std::getenv("DISPLAY") == nullptr;
@@ -115,12 +154,16 @@ int RunDemo(const DemoArgs& args) {
 
 void AddDemoCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand(
-      "demo",
-      "Replay the bundled facial take as a NatNet stream into the live appliance, record it, show the face");
+      "demo", "Stream a session as NatNet into the live appliance: the face driven, shown and recorded");
   static DemoArgs args;
-  cmd->add_option("--take", args.take, "C3D take to replay instead of the bundled one");
+  cmd->add_option("--take", args.take, "C3D take to stream instead of the simulated session");
   cmd->add_option(
       "--template", args.template_path, "Template of that take (without one only points are shown)");
+  cmd->add_option(
+      "--markerset", args.markerset_path, "Marker set of that take (fitted from the template if left out)");
+  cmd->add_option("--seconds", args.seconds, "Length of the simulated session")
+      ->capture_default_str()
+      ->check(CLI::Range(1.0, 600.0));
   cmd->add_option("--speed", args.speed, "Playback speed: 1 real time")->check(CLI::PositiveNumber);
   cmd->add_option("--out", args.out, "Folder for the session, demo.mp4 and stats.json")
       ->capture_default_str();

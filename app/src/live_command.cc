@@ -76,7 +76,8 @@ Status ApplyConfigFile(const std::string& path, CLI::App* cmd) {
     return InvalidArgument(path + ": " + e.what());
   }
   for (const CLI::ConfigItem& item : items) {
-    if (!item.parents.empty()) return InvalidArgument(path + ": sections are not used; '" + item.name + "' is in one");
+    if (!item.parents.empty())
+      return InvalidArgument(path + ": sections are not used; '" + item.name + "' is in one");
     CLI::Option* option = nullptr;
     try {
       option = cmd->get_option("--" + item.name);
@@ -93,7 +94,6 @@ Status ApplyConfigFile(const std::string& path, CLI::App* cmd) {
   }
   return Status::Ok();
 }
-
 
 // `face` is the shipped face, loaded when there is a template to drive it with.
 Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* face) {
@@ -388,7 +388,9 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
       cli.add_subcommand("live", "Receive a NatNet marker stream, track, retarget and show the face live");
   static LiveArgs args;
   static std::string config_path;
-  cmd->add_option("--config", config_path, "Options from a TOML or JSON file (keys as the long flags); flags override it")
+  cmd->add_option("--config",
+                  config_path,
+                  "Options from a TOML or JSON file (keys as the long flags); flags override it")
       ->check(CLI::ExistingFile);
   cmd->add_option("--natnet", args.natnet, "The server: udp://HOST:DATA_PORT")->capture_default_str();
   cmd->add_option(

@@ -243,7 +243,8 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
       const int64_t datagrams_now = counters->datagrams.load(std::memory_order_relaxed);
       const double seconds = double(now - second_start) * 1e-9;
       fps.store(double(frames_now - frames_at_second) / seconds, std::memory_order_relaxed);
-      packets_per_second.store(double(datagrams_now - datagrams_at_second) / seconds, std::memory_order_relaxed);
+      packets_per_second.store(double(datagrams_now - datagrams_at_second) / seconds,
+                               std::memory_order_relaxed);
       frames_at_second = frames_now;
       datagrams_at_second = datagrams_now;
       second_start = now;
@@ -583,8 +584,9 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
     lines.emplace_back("last sender", m.last_sender);
     lines.emplace_back("bitstream", m.bitstream);
   }
-  lines.emplace_back("rate", Fixed(frames_per_second(), 1) + " frames/s, " +
-                                 Fixed(m.packets_per_second.load(std::memory_order_relaxed), 1) + " packets/s");
+  lines.emplace_back("rate",
+                     Fixed(frames_per_second(), 1) + " frames/s, " +
+                         Fixed(m.packets_per_second.load(std::memory_order_relaxed), 1) + " packets/s");
   lines.emplace_back(
       "datagrams",
       std::to_string(c.datagrams.load()) + " (" + std::to_string(c.decode_errors.load()) + " undecodable)");

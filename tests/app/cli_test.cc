@@ -113,24 +113,25 @@ TEST(MimicCli, ConvertWritesEachFormat) {
 
 TEST(MimicCli, DemoStreamsTheBundledTakeThroughTheLiveAppliance) {
   mimic::testing::TempDir dir;
-  const CliRun run = Mimic({"demo", "--speed", "5", "--no-video", "--out", dir.path().string()});
+  const CliRun run =
+      Mimic({"demo", "--seconds", "10", "--speed", "4", "--no-video", "--out", dir.path().string()});
   ASSERT_EQ(run.exit_code, 0) << run.output;
-  EXPECT_NE(run.output.find("replayed 3000 frames"), std::string::npos) << run.output;
-  EXPECT_NE(run.output.find("3000 frames received at 100 Hz"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("replayed 1200 frames"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("1200 frames received at 120 Hz"), std::string::npos) << run.output;
   std::ifstream stats_file(dir / "stats.json");
   const auto stats = nlohmann::json::parse(stats_file, nullptr, false);
   ASSERT_FALSE(stats.is_discarded()) << run.output;
-  EXPECT_EQ(stats["frames"], 3000);
+  EXPECT_EQ(stats["frames"], 1200);
   EXPECT_EQ(stats["missing"], 0);
   EXPECT_EQ(stats["acquisitions"], 1);
   int sessions = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
-    if (!entry.is_directory()) continue;
+    if (!entry.is_directory() || entry.path().filename() == "take") continue;
     ++sessions;
     for (const char* name : {"raw.c3d", "labeled.c3d"}) {
       auto take = mimic::capture::ReadC3d(entry.path() / name);
       ASSERT_TRUE(take.ok()) << take.status().ToString();
-      EXPECT_EQ(take->session.frame_count(), 3000) << name;
+      EXPECT_EQ(take->session.frame_count(), 1200) << name;
     }
   }
   EXPECT_EQ(sessions, 1);
@@ -143,7 +144,8 @@ TEST(MimicCli, LiveTakesItsOptionsFromAConfigFileAndDiagnosesSilence) {
   {
     std::ofstream json(dir / "lab.json");
     json << R"({"natnet": "udp://127.0.0.1:47999", "command-port": 47998, "headless": true, "duration": 3.5,
-                "stats": ")" << (dir / "stats.json").string() << R"("})";
+                "stats": ")"
+         << (dir / "stats.json").string() << R"("})";
     std::ofstream toml(dir / "lab.toml");
     toml << "natnet = \"udp://127.0.0.1:47997\"\ncommand-port = 47996\nheadless = true\nduration = 600\n";
   }

@@ -2,10 +2,10 @@
 // (damaged as networks and servers damage streams) into the pipeline, its counters, the labeling,
 // the recorded session, and recovery after the process is killed.
 #include <fcntl.h>
-#include <sys/resource.h>
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -279,7 +279,9 @@ TEST(LivePipeline, RestreamsLabeledMarkersAndDelaysTheFaceShown) {
       if (!n.ok() || *n == 0) continue;
       auto header = natnet::DecodeHeader(std::span(buffer).first(*n));
       if (!header.ok() || header->id != natnet::MessageId::kFrameOfData) continue;
-      if (!natnet::DecodeFrameOfData(std::span(buffer).subspan(4, header->payload_bytes), {3, 0, 0, 0}, &frame).ok()) {
+      if (!natnet::DecodeFrameOfData(
+               std::span(buffer).subspan(4, header->payload_bytes), {3, 0, 0, 0}, &frame)
+               .ok()) {
         continue;
       }
       ++frames;
@@ -289,7 +291,10 @@ TEST(LivePipeline, RestreamsLabeledMarkersAndDelaysTheFaceShown) {
   });
   int64_t shown_checks = 0, shown_too_early = 0;
   const LiveRun run = RunTake(
-      {}, 2.0, true, {},
+      {},
+      2.0,
+      true,
+      {},
       [&](LiveOptions* options) {
         options->restream = capture::UdpEndpoint{"127.0.0.1", restream_port};
         options->delay_ms = 300.0;
@@ -315,10 +320,19 @@ TEST(LivePipeline, RestreamsLabeledMarkersAndDelaysTheFaceShown) {
 TEST(LiveRecording, DiskErrorStopsTheRecordingNotTheFace) {
   mimic::testing::TempDir dir;
   const uint16_t data_port = FreePort(), command_port = FreePort();
-  std::vector<std::string> args = {MIMIC_BINARY, "live", "--natnet", "udp://127.0.0.1:" + std::to_string(data_port),
-                                   "--command-port", std::to_string(command_port), "--record",
-                                   (dir / "session").string(), "--headless", "--duration", "4",
-                                   "--stats", (dir / "stats.json").string()};
+  std::vector<std::string> args = {MIMIC_BINARY,
+                                   "live",
+                                   "--natnet",
+                                   "udp://127.0.0.1:" + std::to_string(data_port),
+                                   "--command-port",
+                                   std::to_string(command_port),
+                                   "--record",
+                                   (dir / "session").string(),
+                                   "--headless",
+                                   "--duration",
+                                   "4",
+                                   "--stats",
+                                   (dir / "stats.json").string()};
   const pid_t child = ::fork();
   ASSERT_GE(child, 0);
   if (child == 0) {
