@@ -4,6 +4,7 @@ mimic_add_library(capture
     src/c3d_parameters.cc
     src/c3d_reader.cc
     src/c3d_writer.cc
+    src/durable_file.cc
     src/journal.cc
     src/text_export.cc
     src/replay_source.cc

@@ -11,6 +11,7 @@
 #include <map>
 
 #include "c3d_codec.h"
+#include "durable_file.h"
 #include "mimic/core/version.h"
 
 namespace mimic::capture {
@@ -269,21 +270,6 @@ EncodedParameters EncodeParameters(const C3dParameters& params) {
   }
   if (last_offset_at != 0) PutU16(&b[last_offset_at], 0);
   return out;
-}
-
-std::string Errno(const std::string& what, const std::filesystem::path& path) {
-  return path.string() + ": " + what + ": " + std::strerror(errno);
-}
-
-// Makes a file's directory entry durable, so a created or renamed take survives power loss.
-Status SyncDirectory(const std::filesystem::path& file) {
-  const std::filesystem::path dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return IoError(Errno("cannot open the folder to sync it", dir));
-  const int rc = ::fsync(fd);
-  ::close(fd);
-  if (rc != 0) return IoError(Errno("cannot sync the folder", dir));
-  return Status::Ok();
 }
 
 double DerivedScale(const Session& s) {

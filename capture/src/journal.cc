@@ -11,6 +11,7 @@
 #include <random>
 
 #include "byte_source.h"
+#include "durable_file.h"
 
 namespace mimic::capture {
 namespace {
@@ -46,21 +47,6 @@ uint64_t GetU64(const uint8_t* p) { return uint64_t(GetU32(p)) | uint64_t(GetU32
 
 // The checksum of a record header: length, type, time and payload checksum.
 uint32_t HeaderCrc(uint32_t seed, const uint8_t* header) { return Crc32c({header + 4, 20}, seed); }
-
-std::string Errno(const std::string& what, const std::filesystem::path& path) {
-  return path.string() + ": " + what + ": " + std::strerror(errno);
-}
-
-// Makes the new file's directory entry durable, so the journal itself survives power loss.
-Status SyncDirectory(const std::filesystem::path& file) {
-  const std::filesystem::path dir = file.has_parent_path() ? file.parent_path() : std::filesystem::path(".");
-  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (fd < 0) return IoError(Errno("cannot open the folder to sync it", dir));
-  const int rc = ::fsync(fd);
-  ::close(fd);
-  if (rc != 0) return IoError(Errno("cannot sync the folder", dir));
-  return Status::Ok();
-}
 
 }  // namespace
 
