@@ -8,6 +8,9 @@ mimic_add_test(core_test
   SOURCES core/session_test.cc core/status_test.cc core/spsc_ring_test.cc core/triple_buffer_test.cc
   DEPS mimic::core mimic_test_support)
 
+# GCC 12 at -O1 with the sanitizers reports -Wmaybe-uninitialized inside <regex> (a libstdc++
+# false positive), which the golden test's parser of the SDK client's printout uses.
+set_source_files_properties(capture/natnet_test.cc PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
 mimic_add_test(capture_test
   SOURCES capture/c3d_reference_test.cc capture/c3d_writer_test.cc capture/text_export_test.cc
     capture/replay_source_test.cc
