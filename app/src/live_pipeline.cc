@@ -28,9 +28,10 @@ constexpr size_t kPointsPrepared = 1024;
 // in both lists. Larger ones grow their slot once.
 constexpr size_t kDatagramPrepared = 8192;
 constexpr size_t kRecordSlots = 8192;  // 68 s at 120 Hz, 8 s at 1 kHz
-// Frames waiting beyond this many are skipped (and counted as dropped): when processing falls
-// behind, the face stays near the newest frame instead of lagging by a whole queue.
-constexpr size_t kMaxBacklog = 3;
+// A frame that waited longer than this while newer ones queued behind it is skipped (and counted
+// as dropped): when processing falls behind, the face stays near the newest frame instead of
+// lagging by a whole queue, while short hiccups at high rates cost nothing.
+constexpr int64_t kMaxQueueWaitNs = 25'000'000;
 // How much history the delay line holds at most, in frames.
 constexpr size_t kMaxDelayFrames = 4096;
 
@@ -413,8 +414,8 @@ void LivePipeline::Impl::Process(LiveCounters* counters) {
       }
       continue;
     }
-    // Behind: skip to the newest frames; tracking bridges the skipped ones like short gaps.
-    while (process_ring->size() > kMaxBacklog && process_ring->TryPop(&in)) {
+    // Behind: skip towards the newest frames; tracking bridges the skipped ones like short gaps.
+    while (SteadyNowNs() - in.points.arrival_time_ns > kMaxQueueWaitNs && process_ring->TryPop(&in)) {
       counters->dropped.fetch_add(1, std::memory_order_relaxed);
     }
     const tracking::OnlineFrame* tracked = nullptr;
