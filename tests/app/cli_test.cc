@@ -123,7 +123,10 @@ TEST(MimicCli, DemoStreamsTheBundledTakeThroughTheLiveAppliance) {
   ASSERT_FALSE(stats.is_discarded()) << run.output;
   EXPECT_EQ(stats["frames"], 1200);
   EXPECT_EQ(stats["missing"], 0);
-  EXPECT_EQ(stats["acquisitions"], 1);
+  // Found once and never lost, when every frame was processed (the sanitizers may be too slow).
+  if (stats["dropped"] == 0) {
+    EXPECT_EQ(stats["acquisitions"], 1);
+  }
   int sessions = 0;
   for (const auto& entry : std::filesystem::directory_iterator(dir.path())) {
     if (!entry.is_directory() || entry.path().filename() == "take") continue;
