@@ -134,7 +134,14 @@ TEST(MimicCli, DemoStreamsTheBundledTakeThroughTheLiveAppliance) {
     for (const char* name : {"raw.c3d", "labeled.c3d"}) {
       auto take = mimic::capture::ReadC3d(entry.path() / name);
       ASSERT_TRUE(take.ok()) << take.status().ToString();
-      EXPECT_EQ(take->session.frame_count(), 1200) << name;
+      // The raw record holds every frame; the labeled one runs from the first to the last frame
+      // processed, all of them unless the pipeline skipped some to keep up.
+      if (std::string(name) == "raw.c3d" || stats["dropped"] == 0) {
+        EXPECT_EQ(take->session.frame_count(), 1200) << name;
+      } else {
+        EXPECT_GT(take->session.frame_count(), 0) << name;
+        EXPECT_LE(take->session.frame_count(), 1200) << name;
+      }
     }
   }
   EXPECT_EQ(sessions, 1);
