@@ -441,21 +441,21 @@ void LivePipeline::Impl::Process(LiveCounters* counters) {
       }
       if (restream) Restream(*tracked, in);
     }
+    // The face goes straight to the display's back buffer, or into the delay line.
+    if (!delay_line.empty() && delay_count == delay_line.size())
+      PublishDue(0, true);  // full: show the oldest now
+    ShownFrame& slot =
+        delay_line.empty() ? shown->back() : delay_line[(delay_begin + delay_count) % delay_line.size()];
+    FillShown(tracked, in, tracked_ns, &slot);
+    ready_latency.Add(slot.ready_ns - in.points.arrival_time_ns);
+    counters->last_labeled.store(slot.labeled, std::memory_order_relaxed);
     if (delay_line.empty()) {
-      FillShown(tracked, in, tracked_ns, &shown->back());
-      ready_latency.Add(shown->back().ready_ns - in.points.arrival_time_ns);
       shown->Publish();
     } else {
-      if (delay_count == delay_line.size()) PublishDue(0, true);  // the line is full: show what is oldest now
-      ShownFrame& slot = delay_line[(delay_begin + delay_count) % delay_line.size()];
-      FillShown(tracked, in, tracked_ns, &slot);
-      ready_latency.Add(slot.ready_ns - in.points.arrival_time_ns);
       ++delay_count;
       PublishDue(SteadyNowNs(), false);
     }
     counters->processed.fetch_add(1, std::memory_order_relaxed);
-    counters->last_labeled.store(tracked ? int64_t(std::count(valid.begin(), valid.end(), 1)) : 0,
-                                 std::memory_order_relaxed);
   }
   if (!delay_line.empty()) PublishDue(0, true);
   process_done = true;

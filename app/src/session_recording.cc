@@ -31,6 +31,10 @@ bool Get(std::span<const uint8_t> bytes, size_t* at, T* value) {
   return true;
 }
 
+std::span<const uint8_t> Bytes(const std::string& text) {
+  return {reinterpret_cast<const uint8_t*>(text.data()), text.size()};
+}
+
 std::string Join(const std::filesystem::path& dir, const char* name) { return (dir / name).string(); }
 
 // The stream's rate from consecutive frames: frame steps over timestamp steps, their median,
@@ -218,20 +222,14 @@ Result<SessionRecorder> SessionRecorder::Create(const std::filesystem::path& dir
       {"natnet_version", options.natnet_version.ToString()},
       {"version_forced", options.version_forced},
       {"source", options.source}}.dump();
-  auto raw = capture::JournalWriter::Create(
-      dir / kRawJournalName,
-      "natnet-raw",
-      std::span(reinterpret_cast<const uint8_t*>(raw_meta.data()), raw_meta.size()),
-      options.journal);
+  auto raw =
+      capture::JournalWriter::Create(dir / kRawJournalName, "natnet-raw", Bytes(raw_meta), options.journal);
   if (!raw.ok()) return raw.status();
   std::optional<capture::JournalWriter> labeled;
   if (!labels.empty()) {
     const std::string labeled_meta = nlohmann::json{{"labels", labels}}.dump();
     auto writer = capture::JournalWriter::Create(
-        dir / kLabeledJournalName,
-        "labeled",
-        std::span(reinterpret_cast<const uint8_t*>(labeled_meta.data()), labeled_meta.size()),
-        options.journal);
+        dir / kLabeledJournalName, "labeled", Bytes(labeled_meta), options.journal);
     if (!writer.ok()) return writer.status();
     labeled.emplace(std::move(writer.value()));
   }

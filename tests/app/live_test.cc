@@ -144,6 +144,16 @@ struct LiveRun {
 
 // Streams the bundled take (`speed` times real time) into a live pipeline with the take's
 // template (or none: points only), recording into `record_dir` when given.
+// Frames of a take in which at least one marker has data.
+int64_t FramesWithPoints(const Session& session) {
+  int64_t frames = 0;
+  for (int64_t f = 0; f < session.frame_count(); ++f) {
+    const auto markers = session.Frame(f);
+    frames += std::any_of(markers.begin(), markers.end(), [](const MarkerPoint& m) { return m.valid; });
+  }
+  return frames;
+}
+
 // `configure` may change the options; `during` runs every 100 frames sent.
 LiveRun RunTake(const StreamFaults& faults,
                 double speed,
@@ -232,14 +242,8 @@ TEST(LivePipeline, DamagedStreamCountsExactlyAndRecordsEveryFrameThatArrived) {
   ASSERT_TRUE(raw.ok()) << raw.status().ToString();
   EXPECT_EQ(raw->session.frame_count(), kTakeFrames);
   EXPECT_EQ(raw->session.first_frame_number, 1);
-  int64_t frames_with_points = 0;
-  for (int64_t f = 0; f < raw->session.frame_count(); ++f) {
-    const auto markers = raw->session.Frame(f);
-    frames_with_points +=
-        std::any_of(markers.begin(), markers.end(), [](const MarkerPoint& m) { return m.valid; });
-  }
   // Every frame number that arrived intact, the late ones in their place.
-  EXPECT_EQ(frames_with_points, kTakeFrames - sent.lost - sent.truncated);
+  EXPECT_EQ(FramesWithPoints(raw->session), kTakeFrames - sent.lost - sent.truncated);
   auto labeled = capture::ReadC3d(dir / "session" / kLabeledC3dName);
   ASSERT_TRUE(labeled.ok()) << labeled.status().ToString();
   EXPECT_EQ(labeled->session.labels.size(), 37u);
@@ -459,12 +463,7 @@ TEST(LiveRecording, RecoverAfterSigkillKeepsAllButTheLastSecond) {
   for (const char* name : {kRawC3dName, kLabeledC3dName}) {
     auto take = capture::ReadC3d(session / name);
     ASSERT_TRUE(take.ok()) << take.status().ToString();
-    int64_t frames_with_points = 0;
-    for (int64_t f = 0; f < take->session.frame_count(); ++f) {
-      const auto markers = take->session.Frame(f);
-      frames_with_points +=
-          std::any_of(markers.begin(), markers.end(), [](const MarkerPoint& m) { return m.valid; });
-    }
+    const int64_t frames_with_points = FramesWithPoints(take->session);
     // The raw record keeps every datagram; the labeled one every frame processed, which is all of
     // them unless the pipeline could not keep up.
     const bool raw = std::string(name) == kRawC3dName;
