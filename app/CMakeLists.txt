@@ -33,6 +33,9 @@ add_executable(mimic
   src/simulate_command.cc
   src/tracking_commands.cc
   src/retarget_commands.cc
+  src/export_command.cc
+  src/take_inputs.cc
+  src/solve_command.cc
   src/live_command.cc
   src/replay_command.cc)
 target_compile_options(mimic PRIVATE ${MIMIC_WARNING_FLAGS})

@@ -1,6 +1,6 @@
 find_package(benchmark REQUIRED)
 
-add_executable(mimic_bench c3d_bench.cc face_bench.cc viewer_bench.cc tracking_bench.cc retarget_bench.cc)
+add_executable(mimic_bench c3d_bench.cc face_bench.cc viewer_bench.cc tracking_bench.cc retarget_bench.cc vmc_bench.cc)
 target_compile_options(mimic_bench PRIVATE ${MIMIC_WARNING_FLAGS})
 target_compile_definitions(mimic_bench PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 target_link_libraries(mimic_bench PRIVATE mimic::capture mimic::face mimic::viewer mimic::tracking mimic::retarget mimic::app benchmark::benchmark)
@@ -12,3 +12,6 @@ find_package(Threads REQUIRED)
 add_executable(mimic_live_bench live_bench.cc)
 target_compile_options(mimic_live_bench PRIVATE ${MIMIC_WARNING_FLAGS})
 target_link_libraries(mimic_live_bench PRIVATE mimic_app_render mimic::capture Threads::Threads)
+# The end-to-end VMC figure runs `mimic live` as a separate process.
+target_compile_definitions(mimic_live_bench PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>")
+add_dependencies(mimic_live_bench mimic)

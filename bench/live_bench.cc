@@ -7,6 +7,10 @@
 //   MIMIC_BENCH_SECONDS       the floor and the 120 fps run (default 20)
 //   MIMIC_BENCH_LONG_SECONDS  the recorded session (default 0: skipped; 600 for the 10-minute check)
 //   --quick                   the rate ramp up to 1000 fps only, 1 s a step (for CI)
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -27,8 +31,10 @@
 #include "mimic/app/simulation.h"
 #include "mimic/capture/natnet.h"
 #include "mimic/capture/natnet_server.h"
+#include "mimic/capture/osc.h"
 #include "mimic/capture/replay_source.h"
 #include "mimic/capture/udp.h"
+#include "mimic/retarget/marker_set.h"
 
 namespace mimic::app {
 namespace {
@@ -313,6 +319,143 @@ class Feed {
   double setup_seconds_ = 0.0;
 };
 
+// NatNet in, VMC out, measured from outside: `mimic live --vmc` runs as its own process; this one
+// is both its NatNet server and its VMC receiver and stamps the moment each frame's datagram is
+// handed to the kernel and the moment the VMC bundle closing that frame (its Apply) is read back.
+// Frames are matched by /VMC/Ext/T, the stream's timestamp the VMC frame carries.
+Result<Quantiles> MeasureVmcEndToEnd(const StreamTake& take,
+                                     const retarget::MarkerSet& marker_set,
+                                     double seconds,
+                                     int64_t* vmc_frames) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("mimic-vmc-bench-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  MIMIC_RETURN_IF_ERROR(tracking::WriteTemplateCsv(dir / "template.csv", take.marker_template));
+  MIMIC_RETURN_IF_ERROR(retarget::WriteMarkerSetJson(dir / "markerset.json", marker_set));
+  auto data_port = FreePort();
+  if (!data_port.ok()) return data_port.status();
+  auto command_port = FreePort();
+  if (!command_port.ok()) return command_port.status();
+  auto vmc_socket = capture::UdpSocket::Bind("127.0.0.1", 0);
+  if (!vmc_socket.ok()) return vmc_socket.status();
+  capture::NatNetServerOptions server_options;
+  server_options.destination = {"127.0.0.1", *data_port};
+  server_options.local_ip = "127.0.0.1";
+  server_options.command_port = *command_port;
+  auto server = capture::NatNetServer::Open(server_options);
+  if (!server.ok()) return server.status();
+
+  const std::string natnet = "udp://127.0.0.1:" + std::to_string(*data_port);
+  const std::string vmc = "udp://127.0.0.1:" + std::to_string(vmc_socket->local_port());
+  const std::string commands = std::to_string(*command_port), run_for = std::to_string(seconds + 30.0);
+  const std::string template_path = (dir / "template.csv").string(),
+                    set_path = (dir / "markerset.json").string();
+  std::vector<const char*> argv = {MIMIC_BINARY,
+                                   "live",
+                                   "--natnet",
+                                   natnet.c_str(),
+                                   "--command-port",
+                                   commands.c_str(),
+                                   "--template",
+                                   template_path.c_str(),
+                                   "--markerset",
+                                   set_path.c_str(),
+                                   "--vmc",
+                                   vmc.c_str(),
+                                   "--headless",
+                                   "--duration",
+                                   run_for.c_str(),
+                                   nullptr};
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(
+      &actions, 2, (dir / "live.log").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  pid_t child = 0;
+  const int spawned =
+      posix_spawn(&child, MIMIC_BINARY, &actions, nullptr, const_cast<char* const*>(argv.data()), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0)
+    return IoError(std::string("cannot start ") + MIMIC_BINARY + ": " + std::strerror(spawned));
+
+  // Frame i carries timestamp i / 120 s; the receiver turns T back into i.
+  const int64_t count = int64_t(seconds * kLiveRateHz);
+  const int64_t warm_up = int64_t(kLiveRateHz);  // tracking acquires and the caches warm
+  std::vector<std::atomic<int64_t>> sent_ns(static_cast<size_t>(count)),
+      applied_ns(static_cast<size_t>(count));
+  std::atomic<bool> done{false}, first_seen{false};
+  std::atomic<int64_t> applies{0};
+  std::thread receiver([&] {
+    std::vector<uint8_t> buffer(65536);
+    std::vector<capture::osc::Message> messages;
+    int64_t frame = -1;
+    while (!done.load()) {
+      sockaddr_in from{};
+      auto n = vmc_socket->Receive(buffer, 20, &from);
+      if (!n.ok() || *n == 0) continue;
+      const int64_t now = capture::SteadyNowNs();
+      if (!capture::osc::DecodePacket(std::span(buffer).first(*n), &messages).ok()) continue;
+      for (const auto& m : messages) {
+        if (m.address == "/VMC/Ext/T" && !m.arguments.empty()) {
+          frame = std::llround(double(std::get<float>(m.arguments[0])) * kLiveRateHz);
+        } else if (m.address == "/VMC/Ext/Blend/Apply") {
+          ++applies;
+          first_seen = true;
+          if (frame >= 0 && frame < count) applied_ns[size_t(frame)] = now;
+        }
+      }
+    }
+  });
+  // Until the child is up (rig built, tracking acquired), frames go out unmeasured; then the
+  // measured run restarts the numbering.
+  natnet::FrameOfData frame;
+  auto send = [&](int64_t i) {
+    frame.labeled_markers = take.Frame(i);
+    frame.other_markers_m.clear();
+    for (const auto& m : frame.labeled_markers) frame.other_markers_m.push_back(m.position_m);
+    frame.frame_number = int32_t(i + 1);
+    frame.timestamp_s = double(i) / kLiveRateHz;
+    const int64_t at = capture::SteadyNowNs();
+    (void)server.value()->Send(&frame);
+    return at;
+  };
+  const auto wait_start = Clock::now();
+  for (int64_t i = 0; !first_seen.load(); ++i) {
+    if (Clock::now() - wait_start > std::chrono::seconds(60)) break;
+    send(i % 600);
+    std::this_thread::sleep_for(std::chrono::microseconds(8333));
+  }
+  Status status = Status::Ok();
+  if (!first_seen.load()) {
+    status =
+        FailedPrecondition("mimic live sent no VMC frame within 60 s; see " + (dir / "live.log").string());
+  } else {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    const auto start = Clock::now();
+    for (int64_t i = 0; i < count; ++i) {
+      WaitForFrame(start, kLiveRateHz, i);
+      sent_ns[size_t(i)] = send(i);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  done = true;
+  receiver.join();
+  ::kill(child, SIGINT);
+  int wait_status = 0;
+  ::waitpid(child, &wait_status, 0);
+  std::error_code ec;
+  if (status.ok()) std::filesystem::remove_all(dir, ec);
+  if (!status.ok()) return status;
+  std::vector<int64_t> latencies;
+  for (int64_t i = warm_up; i < count; ++i) {
+    if (applied_ns[size_t(i)] > 0 && sent_ns[size_t(i)] > 0)
+      latencies.push_back(applied_ns[size_t(i)] - sent_ns[size_t(i)]);
+  }
+  *vmc_frames = int64_t(latencies.size());
+  if (latencies.empty()) return FailedPrecondition("no VMC frame matched a sent frame");
+  return QuantilesOf(std::move(latencies));
+}
+
 void PrintStageRow(const char* stage, const StageLatency& s) {
   std::printf("| %s | %lld | %.3f | %.3f | %.3f | %.3f |\n",
               stage,
@@ -413,6 +556,26 @@ int Run(bool quick) {
         static_cast<long long>(live.missing),
         static_cast<long long>(live.decode_errors),
         (*feed)->setup_seconds());
+    std::fflush(stdout);
+  }
+
+  {
+    int64_t matched = 0;
+    auto vmc = MeasureVmcEndToEnd(*take, *marker_set, seconds, &matched);
+    if (!vmc.ok()) return Fail(vmc.status());
+    std::printf(
+        "\n## NatNet datagram sent to VMC Apply received, `mimic live --vmc` in its own process, at %.0f fps "
+        "for %.0f s (the first second left out)\n\n",
+        kLiveRateHz,
+        seconds);
+    std::printf("| frames matched | p50 ms | p90 ms | p99 ms | max ms |\n");
+    std::printf("| ---: | ---: | ---: | ---: | ---: |\n");
+    std::printf("| %lld | %.3f | %.3f | %.3f | %.3f |\n",
+                static_cast<long long>(matched),
+                vmc->p50_ms,
+                vmc->p90_ms,
+                vmc->p99_ms,
+                vmc->max_ms);
     std::fflush(stdout);
   }
 

@@ -12,4 +12,6 @@ mimic_add_library(capture
     src/natnet.cc
     src/natnet_client.cc
     src/natnet_server.cc
+    src/osc.cc
+    src/vmc.cc
   PUBLIC_DEPS mimic::core)

@@ -5,7 +5,7 @@ add_library(mimic_test_support INTERFACE)
 target_include_directories(mimic_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 
 mimic_add_test(core_test
-  SOURCES core/session_test.cc core/status_test.cc core/spsc_ring_test.cc core/triple_buffer_test.cc
+  SOURCES core/session_test.cc core/status_test.cc core/spsc_ring_test.cc core/triple_buffer_test.cc core/box_qp_test.cc
   DEPS mimic::core mimic_test_support)
 
 # GCC 12 at -O1 with the sanitizers reports -Wmaybe-uninitialized inside <regex> (a libstdc++
@@ -17,6 +17,7 @@ mimic_add_test(capture_test
     capture/c3d_bad_input_test.cc
     capture/journal_test.cc
     capture/natnet_test.cc
+    capture/vmc_test.cc
   DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 mimic_add_test(app_test
@@ -36,7 +37,7 @@ add_dependencies(live_test mimic)
 
 mimic_add_test(face_test
   SOURCES face/obj_mesh_test.cc face/face_mesh_test.cc face/jaw_test.cc face/eyes_test.cc
-    face/rig_test.cc face/rig_targets_test.cc face/animation_test.cc
+    face/rig_test.cc face/rig_targets_test.cc face/animation_test.cc face/gltf_test.cc
   DEPS mimic::face mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(face_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 
@@ -67,7 +68,7 @@ target_include_directories(tracking_test PRIVATE ${PROJECT_SOURCE_DIR}/tracking/
 # 20 s normally); CI runs it in the plain build only, the sanitizers see the same code through
 # retarget_test.
 mimic_add_test(retarget_test
-  SOURCES retarget/retarget_test.cc
+  SOURCES retarget/retarget_test.cc retarget/morph_basis_test.cc retarget/activation_test.cc
   DEPS mimic::retarget mimic::app mimic_test_support
   ONE_PROCESS)
 target_compile_definitions(retarget_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
@@ -83,3 +84,11 @@ mimic_add_test(retarget_render_test
   DEPS mimic_app_render mimic_test_support
   ONE_PROCESS)
 target_compile_definitions(retarget_render_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
+
+# `mimic export` read by real glTF readers (tests/web): the Khronos validator, and three.js in
+# headless Chromium. Without node, Chromium or tests/web/node_modules it skips, or fails where CI
+# is set.
+add_test(NAME web_gltf_export
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/web/run_export_test.sh $<TARGET_FILE:mimic>
+    ${CMAKE_CURRENT_BINARY_DIR}/web_gltf_export)
+set_tests_properties(web_gltf_export PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

@@ -51,7 +51,7 @@ void AddAnimateCommand(CLI::App& cli, int* exit_code) {
       keys->SampleMuscles(t, &pose);
       if (keys->procedural_eyes) {
         const auto eye = eyes.At(t);
-        pose.blink_l = pose.blink_r = eye.blink;
+        if (!keys->keyed_blinks()) pose.blink_l = pose.blink_r = eye.blink;
         pose.gaze_target_mm = face::EyeMotion::GazeTarget(eye);
       }
       while (tongue_key < keys->tongue.size() && keys->tongue[tongue_key].time_s <= t) ++tongue_key;

@@ -26,6 +26,8 @@ void AddCleanCommand(CLI::App& cli, int* exit_code);
 void AddScoreCommand(CLI::App& cli, int* exit_code);
 void AddTemplateCommand(CLI::App& cli, int* exit_code);
 void AddRetargetCommand(CLI::App& cli, int* exit_code);
+void AddExportCommand(CLI::App& cli, int* exit_code);
+void AddSolveCommand(CLI::App& cli, int* exit_code);
 void AddMarkerSetCommand(CLI::App& cli, int* exit_code);
 void AddLiveCommand(CLI::App& cli, int* exit_code);
 void AddReplayCommand(CLI::App& cli, int* exit_code);

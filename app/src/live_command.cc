@@ -131,6 +131,9 @@ Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* fac
     if (!restream.ok()) return restream.status();
     options.restream = *restream;
   }
+  options.vmc = args.vmc;
+  options.vmc_mapping = args.vmc_mapping.empty() ? AssetDir() / "face" / "arkit-mapping.json"
+                                                 : std::filesystem::path(args.vmc_mapping);
   options.delay_ms = args.delay_ms;
   return options;
 }
@@ -408,6 +411,13 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
       "--record", args.record_dir, "Record the session (raw stream and labeled) into this new folder");
   cmd->add_option(
       "--restream", args.restream, "Send the labeled markers and the head on as NatNet 3.0: udp://HOST:PORT");
+  cmd->add_option(
+      "--vmc",
+      args.vmc,
+      "Send ARKit and VRM blendshapes solved from the markers, and the head, over the VMC protocol: "
+      "udp://HOST:PORT (port 39539 if left out)");
+  cmd->add_option(
+      "--vmc-mapping", args.vmc_mapping, "Blendshape mapping; default: the shipped face/arkit-mapping.json");
   cmd->add_flag("--headless", args.headless, "No window: render to --video, or not at all");
   cmd->add_option("--video", args.video, "With --headless: an MP4 (or a folder of PNGs) of the face");
   cmd->add_option("--video-size", args.video_size, "Size of the video")->capture_default_str();

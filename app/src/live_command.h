@@ -18,6 +18,8 @@ struct LiveArgs {
   std::string natnet_version;
   std::string record_dir;
   std::string restream;
+  std::string vmc;          // udp://HOST:PORT
+  std::string vmc_mapping;  // empty: the shipped face/arkit-mapping.json
   bool headless = false;
   std::string video;  // with --headless: MP4 or a folder of PNGs
   std::string video_size = "960x540";

@@ -12,8 +12,10 @@
 #include "mimic/app/session_recording.h"
 #include "mimic/capture/natnet_server.h"
 #include "mimic/capture/replay_source.h"
+#include "mimic/capture/vmc.h"
 #include "mimic/core/spsc_ring.h"
 #include "mimic/core/triple_buffer.h"
+#include "mimic/retarget/blendshape_mapping.h"
 #include "mimic/retarget/marker_set_fit.h"
 #include "retarget_render.h"
 
@@ -72,6 +74,9 @@ struct LivePipeline::Impl {
   std::optional<tracking::OnlineTracker> tracker;
   std::unique_ptr<retarget::Retargeter> retargeter;
   std::unique_ptr<capture::NatNetServer> restream;
+  std::unique_ptr<retarget::ActivationSolver> solver;
+  std::optional<retarget::BlendshapeMapping> mapping;
+  std::unique_ptr<capture::VmcSender> vmc;
   std::string setup_text;
 
   std::unique_ptr<SpscRing<StreamFrame>> process_ring;
@@ -87,7 +92,7 @@ struct LivePipeline::Impl {
   std::jthread receive_thread, process_thread, record_thread;
   bool started = false, stopped = false;
 
-  LatencyHistogram tracked_latency, ready_latency, shown_latency;
+  LatencyHistogram tracked_latency, ready_latency, shown_latency, vmc_latency;
   std::atomic<double> fps{0.0}, packets_per_second{0.0};
   std::atomic<int64_t> started_ns{0};
   int64_t shown_frame_arrival_ns = 0;  // display thread
@@ -99,6 +104,9 @@ struct LivePipeline::Impl {
   std::vector<std::string> diagnosis;  // when frames stopped coming
 
   // The processing thread's reused buffers.
+  retarget::StabilizedFrame stabilized;
+  retarget::ActivationFrame activation;
+  std::vector<float> blend_weights;
   retarget::DrivenFrame driven;
   std::vector<Eigen::Vector3d> capture_mm;
   std::vector<uint8_t> valid;
@@ -115,6 +123,9 @@ struct LivePipeline::Impl {
                  int64_t tracked_ns,
                  ShownFrame* out);
   void Restream(const tracking::OnlineFrame& tracked, const StreamFrame& in);
+  // The tracked frame's markers, template order, into capture_mm / valid, head removed.
+  void Stabilize(const tracking::OnlineFrame& tracked);
+  void SendVmc(const StreamFrame& in, LiveCounters* counters);
   void PublishDue(int64_t now_ns, bool all);
 };
 
@@ -146,6 +157,22 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
     m.retargeter = std::move(retargeter.value());
     m.setup_text += m.retargeter->setup().ToText();
     m.tracker.emplace(*o.marker_template, o.tracking);
+  }
+  if (!o.vmc.empty()) {
+    if (!m.retargeter) return InvalidArgument("live: VMC output needs a template (--template)");
+    auto solver = retarget::ActivationSolver::Create(*m.retargeter, o.activation);
+    if (!solver.ok()) return solver.status();
+    m.solver = std::move(solver.value());
+    auto mapping = retarget::BlendshapeMapping::Read(o.vmc_mapping, m.solver->parameters());
+    if (!mapping.ok()) return mapping.status();
+    m.mapping.emplace(std::move(mapping.value()));
+    m.blend_weights.resize(m.mapping->names().size());
+    auto vmc = capture::VmcSender::Create(o.vmc, m.mapping->names());
+    if (!vmc.ok()) return vmc.status();
+    m.vmc = std::move(vmc.value());
+    m.setup_text += "VMC to " + m.vmc->destination() + ": " + std::to_string(m.mapping->names().size()) +
+                    " blendshapes from " + std::to_string(m.solver->parameters().size()) +
+                    " solved activations, and the head\n";
   }
   auto client = capture::NatNetClient::Open(o.natnet);
   if (!client.ok()) return client.status();
@@ -328,16 +355,10 @@ void LivePipeline::Impl::FillShown(const tracking::OnlineFrame* tracked,
     out->ready_ns = SteadyNowNs();
     return;
   }
-  out->labeled = 0;
-  for (size_t i = 0; i < capture_mm.size(); ++i) {
-    const MarkerPoint& p = tracked->labeled.markers[i];
-    valid[i] = p.valid && p.position_mm.allFinite();
-    capture_mm[i] = valid[i] ? p.position_mm : Eigen::Vector3d::Zero();
-    out->labeled += valid[i];
-  }
+  out->labeled = int(std::count(valid.begin(), valid.end(), uint8_t{1}));
   out->acquired = tracked->acquired;
   out->head_valid = tracked->head_valid;
-  retargeter->Drive(capture_mm, valid, &driven);
+  retargeter->Drive(stabilized, &driven);
   out->positions_mm = driven.state.positions_mm;
   out->virtual_markers_mm = driven.virtual_markers_mm;
   out->muscle_positions_mm = driven.state.muscle_positions_mm;
@@ -354,6 +375,25 @@ void LivePipeline::Impl::FillShown(const tracking::OnlineFrame* tracked,
   out->filled = driven.filled_markers;
   out->held = driven.held;
   out->ready_ns = SteadyNowNs();
+}
+
+void LivePipeline::Impl::Stabilize(const tracking::OnlineFrame& tracked) {
+  for (size_t i = 0; i < capture_mm.size(); ++i) {
+    const MarkerPoint& p = tracked.labeled.markers[i];
+    valid[i] = p.valid && p.position_mm.allFinite();
+    capture_mm[i] = valid[i] ? p.position_mm : Eigen::Vector3d::Zero();
+  }
+  retargeter->Stabilize(capture_mm, valid, &stabilized);
+}
+
+void LivePipeline::Impl::SendVmc(const StreamFrame& in, LiveCounters* counters) {
+  solver->Solve(stabilized, &activation);
+  mapping->Evaluate(activation.values, blend_weights);
+  const tracking::RigidTransform head = retargeter->ModelHead(stabilized.head);
+  vmc->Send(in.timestamp_s, blend_weights, capture::VmcHeadPose{head.rotation, head.translation});
+  vmc_latency.Add(SteadyNowNs() - in.points.arrival_time_ns);
+  counters->vmc_frames.store(int64_t(vmc->frames_sent()), std::memory_order_relaxed);
+  counters->vmc_failures.store(int64_t(vmc->send_failures()), std::memory_order_relaxed);
 }
 
 void LivePipeline::Impl::Restream(const tracking::OnlineFrame& tracked, const StreamFrame& in) {
@@ -440,6 +480,9 @@ void LivePipeline::Impl::Process(LiveCounters* counters) {
         }
       }
       if (restream) Restream(*tracked, in);
+      // Engines get the frame before the face is skinned for the screen.
+      if (retargeter) Stabilize(*tracked);
+      if (vmc) SendVmc(in, counters);
     }
     // The face goes straight to the display's back buffer, or into the delay line.
     if (!delay_line.empty() && delay_count == delay_line.size())
@@ -532,8 +575,10 @@ void LivePipeline::MarkShown(int64_t shown_ns) {
 }
 
 LatencySummary LivePipeline::Latencies() const {
-  return {
-      Summarize(impl_->tracked_latency), Summarize(impl_->ready_latency), Summarize(impl_->shown_latency)};
+  return {Summarize(impl_->tracked_latency),
+          Summarize(impl_->ready_latency),
+          Summarize(impl_->shown_latency),
+          Summarize(impl_->vmc_latency)};
 }
 
 int64_t LivePipeline::frames_late() const { return impl_->shown->replaced(); }
@@ -611,6 +656,12 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
                  " datagrams";
   }
   lines.emplace_back("recording", recording);
+  if (m.vmc) {
+    lines.emplace_back("VMC",
+                       "to " + m.vmc->destination() + ": " + std::to_string(c.vmc_frames.load()) +
+                           " frames, " + std::to_string(c.vmc_failures.load()) + " refused; p99 " +
+                           Fixed(latency.vmc.p99_ms, 2) + " ms from arrival");
+  }
   return lines;
 }
 
@@ -651,7 +702,10 @@ std::string LivePipeline::ToJson() const {
       {"latency_ms",
        {{"receive_to_tracked", stage(latency.tracked)},
         {"receive_to_retargeted", stage(latency.ready)},
-        {"receive_to_shown", stage(latency.shown)}}},
+        {"receive_to_shown", stage(latency.shown)},
+        {"receive_to_vmc", stage(latency.vmc)}}},
+      {"vmc_frames", c.vmc_frames.load()},
+      {"vmc_failures", c.vmc_failures.load()},
   };
   return j.dump(2);
 }

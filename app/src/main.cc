@@ -24,6 +24,8 @@ int main(int argc, char** argv) {
   mimic::app::AddTemplateCommand(cli, &exit_code);
   mimic::app::AddMarkerSetCommand(cli, &exit_code);
   mimic::app::AddRetargetCommand(cli, &exit_code);
+  mimic::app::AddExportCommand(cli, &exit_code);
+  mimic::app::AddSolveCommand(cli, &exit_code);
   mimic::app::AddLiveCommand(cli, &exit_code);
   mimic::app::AddReplayCommand(cli, &exit_code);
   mimic::app::AddRecoverCommand(cli, &exit_code);

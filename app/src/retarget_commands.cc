@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "displacement_report.h"
 #include "face_render.h"
 #include "mimic/app/simulation.h"
 #include "mimic/capture/c3d_reader.h"
@@ -19,6 +20,7 @@
 #include "mimic/retarget/retarget_take.h"
 #include "mimic/retarget/retargeter.h"
 #include "retarget_render.h"
+#include "take_inputs.h"
 #include "video_sink.h"
 
 namespace mimic::app {
@@ -31,25 +33,6 @@ std::vector<std::string> SplitLabels(const std::string& text) {
     if (!label.empty()) labels.push_back(label);
   }
   return labels;
-}
-
-nlohmann::json ErrorsJson(const retarget::DisplacementErrors& e) {
-  return {{"samples", e.samples},
-          {"median_mm", e.median_mm},
-          {"p95_mm", e.p95_mm},
-          {"max_mm", e.max_mm},
-          {"mean_mm", e.mean_mm},
-          {"mean_captured_mm", e.mean_captured_mm},
-          {"ratio", e.ratio}};
-}
-
-std::string ErrorsText(const retarget::DisplacementErrors& e) {
-  std::ostringstream out;
-  out.precision(3);
-  out << "median " << e.median_mm << " mm, p95 " << e.p95_mm << " mm, max " << e.max_mm << " mm; mean "
-      << e.mean_mm << " mm = " << e.ratio << " of the mean captured displacement " << e.mean_captured_mm
-      << " mm (" << e.samples << " samples)";
-  return out.str();
 }
 
 }  // namespace
@@ -93,27 +76,21 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
       ->capture_default_str();
   cmd->callback([exit_code] {
     const auto fail = FailureReporter("mimic retarget", exit_code);
-    auto face = LoadShippedFace();
-    if (!face.ok()) return fail(face.status());
-    auto marker_template = tracking::ReadTemplateCsv(template_path);
-    if (!marker_template.ok()) return fail(marker_template.status());
-    const std::filesystem::path set_path = markerset_path.empty()
-                                               ? AssetDir() / "face" / "ict" / "markerset.json"
-                                               : std::filesystem::path(markerset_path);
-    auto marker_set = retarget::ReadMarkerSetJson(set_path, *face->mesh);
-    if (!marker_set.ok()) return fail(marker_set.status());
-    auto take = capture::ReadC3d(take_path);
-    if (!take.ok()) return fail(take.status());
-    for (const auto& w : take->info.warnings) std::cerr << "mimic retarget: warning: " << w << "\n";
+    auto inputs = LoadTakeInputs("mimic retarget", take_path, template_path, markerset_path);
+    if (!inputs.ok()) return fail(inputs.status());
+    const ShippedFace& face = inputs->face;
+    const tracking::MarkerTemplate& marker_template = inputs->marker_template;
+    const retarget::MarkerSet& marker_set = inputs->marker_set;
+    const capture::C3dTake& take = inputs->take;
     options.holdout = SplitLabels(holdout);
     if (holdout_share > 0.0) {
       if (!options.holdout.empty())
         return fail(InvalidArgument("--holdout and --holdout-share exclude each other"));
-      options.holdout = retarget::SpreadHoldout(*marker_template, *marker_set, holdout_share);
+      options.holdout = retarget::SpreadHoldout(marker_template, marker_set, holdout_share);
     }
     options.morph = !no_morph;
     options.fit_skin_to_markers = !no_skin_fit;
-    auto created = retarget::Retargeter::Create(*face->rig, *marker_set, *marker_template, options);
+    auto created = retarget::Retargeter::Create(*face.rig, marker_set, marker_template, options);
     if (!created.ok()) return fail(created.status());
     retarget::Retargeter& retargeter = **created;
     std::cout << retargeter.setup().ToText();
@@ -132,15 +109,15 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
     retarget::DisplacementScorer lids(retargeter, retargeter.setup().lid);
     Session driven_take;
     if (!markers_out.empty()) {
-      driven_take.point_rate_hz = take->session.point_rate_hz;
-      driven_take.first_frame_number = take->session.first_frame_number;
+      driven_take.point_rate_hz = take.session.point_rate_hz;
+      driven_take.first_frame_number = take.session.first_frame_number;
       driven_take.labels = retargeter.marker_template().Labels();
       for (const auto& m : markers) driven_take.descriptions.push_back(tracking::MarkerRoleName(m.role));
-      driven_take.ResizeFrames(take->session.frame_count());
+      driven_take.ResizeFrames(take.session.frame_count());
     }
     std::unique_ptr<RetargetVideoRenderer> video_renderer;
     std::unique_ptr<VideoSink> video_sink;
-    const double rate = take->session.point_rate_hz > 0.0 ? take->session.point_rate_hz : 120.0;
+    const double rate = take.session.point_rate_hz > 0.0 ? take.session.point_rate_hz : 120.0;
     if (!video.empty()) {
       auto size = ParseImageSize(video_size);
       if (!size.ok()) return fail(size.status());
@@ -183,7 +160,7 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
         figure_frame = driven;
         figure_captured = captured_model;
       }
-      frames_csv << (take->session.first_frame_number + f) << ',' << driven.jaw_opening_deg << ','
+      frames_csv << (take.session.first_frame_number + f) << ',' << driven.jaw_opening_deg << ','
                  << driven.blink_l << ',' << driven.blink_r << ',' << int(driven.held) << ','
                  << int(driven.head_held) << ',' << driven.filled_markers << ','
                  << driven.degenerate_triangles << '\n';
@@ -214,7 +191,7 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
       if (done % 1200 == 0 || done == total)
         std::cerr << "mimic retarget: " << done << " / " << total << " frames\n";
     };
-    auto counts = retarget::RetargetTake(take->session, retargeter, sink, progress);
+    auto counts = retarget::RetargetTake(take.session, retargeter, sink, progress);
     if (!counts.ok())
       return fail(Status(counts.status().code(), take_path + ": " + counts.status().message()));
     if (video_sink) {

@@ -174,6 +174,17 @@ Status UdpSocket::SendTo(std::span<const uint8_t> datagram, const sockaddr_in& t
   return Status::Ok();
 }
 
+Status UdpSocket::Connect(const sockaddr_in& to) {
+  if (::connect(fd_, reinterpret_cast<const sockaddr*>(&to), sizeof to) != 0) {
+    return IoError(Errno("udp: connect to " + AddressToString(to)));
+  }
+  return Status::Ok();
+}
+
+int UdpSocket::TrySend(std::span<const uint8_t> datagram) {
+  return ::send(fd_, datagram.data(), datagram.size(), MSG_DONTWAIT) < 0 ? errno : 0;
+}
+
 uint16_t UdpSocket::local_port() const {
   sockaddr_in address{};
   socklen_t length = sizeof address;

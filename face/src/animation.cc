@@ -7,9 +7,11 @@
 #include <numbers>
 #include <sstream>
 
+#include "mimic/core/text_file.h"
+
 namespace mimic::face {
 
-float MuscleTrack::Sample(double t) const {
+float SampleKeys(std::span<const Key> keys, double t) {
   if (keys.empty()) return 0.0f;
   if (t <= keys.front().time_s) return keys.front().value;
   if (t >= keys.back().time_s) return keys.back().value;
@@ -36,16 +38,79 @@ float MuscleTrack::Sample(double t) const {
   return float(std::clamp(value, 0.0, 1.0));
 }
 
+std::vector<Key> ReduceKeys(std::span<const Key> dense, float tolerance) {
+  if (dense.size() <= 2) return {dense.begin(), dense.end()};
+  // Greedy refinement: from the two ends, keep adding the worst-fitted sample until none is off by
+  // more than the tolerance. The curve is the one playback draws (the monotone cubic), whose
+  // tangent at a key depends on its neighbours only, so a new key changes the error of the four
+  // intervals around it and the rest stay cached: long takes reduce in time linear in their keys.
+  std::vector<size_t> kept{0, dense.size() - 1};  // indices into dense, increasing
+  struct Worst {
+    float error = 0.0f;
+    size_t sample = 0;
+  };
+  std::vector<Worst> worst;  // per interval between kept[j] and kept[j + 1]
+  std::vector<Key> local;
+  auto measure = [&](size_t j) {
+    local.clear();
+    for (size_t k = j == 0 ? 0 : j - 1; k <= std::min(j + 2, kept.size() - 1); ++k)
+      local.push_back(dense[kept[k]]);
+    Worst w;
+    for (size_t i = kept[j] + 1; i < kept[j + 1]; ++i) {
+      const float error = std::abs(SampleKeys(local, dense[i].time_s) - dense[i].value);
+      if (error > w.error) w = {error, i};
+    }
+    return w;
+  };
+  worst.push_back(measure(0));
+  while (true) {
+    size_t j = 0;
+    for (size_t k = 1; k < worst.size(); ++k) {
+      if (worst[k].error > worst[j].error) j = k;
+    }
+    if (!(worst[j].error > tolerance)) break;
+    kept.insert(kept.begin() + long(j) + 1, worst[j].sample);
+    worst.insert(worst.begin() + long(j) + 1, Worst{});
+    for (size_t k = j == 0 ? 0 : j - 1; k <= std::min(j + 2, worst.size() - 1); ++k) worst[k] = measure(k);
+  }
+  std::vector<Key> keys;
+  for (size_t i : kept) keys.push_back(dense[i]);
+  return keys;
+}
+
 void KeyedAnimation::SampleMuscles(double t, RigPose* pose) const {
   for (const MuscleTrack& track : tracks) {
     auto& a = pose->muscles[track.muscle];
     (track.bulge ? a.bulge : a.contraction) = track.Sample(t);
   }
+  if (!blink_l.empty()) pose->blink_l = SampleKeys(blink_l, t);
+  if (!blink_r.empty()) pose->blink_r = SampleKeys(blink_r, t);
 }
 
 namespace {
 
 using nlohmann::json;
+
+Result<std::vector<Key>> ReadKeys(const json& keys, const std::string& where) {
+  if (!keys.is_array() || keys.empty())
+    return InvalidArgument(where + ": must be a list of [time_s, value] keys");
+  std::vector<Key> out;
+  for (size_t i = 0; i < keys.size(); ++i) {
+    const json& k = keys[i];
+    const std::string at = where + "[" + std::to_string(i) + "]";
+    if (!k.is_array() || k.size() != 2 || !k[0].is_number() || !k[1].is_number()) {
+      return InvalidArgument(at + ": must be [time_s, value]");
+    }
+    const Key key{k[0].get<double>(), k[1].get<float>()};
+    if (!(key.value >= 0.0f && key.value <= 1.0f))
+      return InvalidArgument(at + ": value must be within [0, 1]");
+    if (!(key.time_s >= 0.0) || (!out.empty() && !(key.time_s > out.back().time_s))) {
+      return InvalidArgument(at + ": times must be non-negative and increasing");
+    }
+    out.push_back(key);
+  }
+  return out;
+}
 
 Status ReadTracks(
     const json& object, bool bulge, const std::string& path, const FaceRig& rig, KeyedAnimation* animation) {
@@ -56,23 +121,9 @@ Status ReadTracks(
     if (!muscle) return InvalidArgument(where + ": the rig has no muscle '" + name + "'");
     if (!rig.muscles()[*muscle].driving)
       return InvalidArgument(where + ": '" + name + "' is not a driving muscle");
-    MuscleTrack track{*muscle, bulge, {}};
-    if (!keys.is_array() || keys.empty())
-      return InvalidArgument(where + ": must be a list of [time_s, value] keys");
-    for (size_t i = 0; i < keys.size(); ++i) {
-      const json& k = keys[i];
-      const std::string at = where + "[" + std::to_string(i) + "]";
-      if (!k.is_array() || k.size() != 2 || !k[0].is_number() || !k[1].is_number()) {
-        return InvalidArgument(at + ": must be [time_s, value]");
-      }
-      const Key key{k[0].get<double>(), k[1].get<float>()};
-      if (!(key.value >= 0.0f && key.value <= 1.0f))
-        return InvalidArgument(at + ": value must be within [0, 1]");
-      if (!(key.time_s >= 0.0) || (!track.keys.empty() && !(key.time_s > track.keys.back().time_s))) {
-        return InvalidArgument(at + ": times must be non-negative and increasing");
-      }
-      track.keys.push_back(key);
-    }
+    auto read = ReadKeys(keys, where);
+    if (!read.ok()) return read.status();
+    MuscleTrack track{*muscle, bulge, std::move(read.value())};
     animation->duration_s = std::max(animation->duration_s, track.keys.back().time_s);
     animation->tracks.push_back(std::move(track));
   }
@@ -133,6 +184,14 @@ Result<KeyedAnimation> ParseKeyedAnimation(std::string_view text,
     }
     animation.eye_seed = eyes.value("seed", 1u);
     animation.procedural_eyes = eyes.value("procedural", true);
+    for (auto [name, track] :
+         {std::pair{"blink_l", &animation.blink_l}, std::pair{"blink_r", &animation.blink_r}}) {
+      if (!eyes.contains(name)) continue;
+      auto read = ReadKeys(eyes[name], path + ".eyes." + name);
+      if (!read.ok()) return read.status();
+      *track = std::move(read.value());
+      animation.duration_s = std::max(animation.duration_s, track->back().time_s);
+    }
   }
   if (doc.contains("duration_s")) {
     if (!doc["duration_s"].is_number() || !(doc["duration_s"].get<double>() > 0.0)) {
@@ -151,6 +210,41 @@ Result<KeyedAnimation> ReadKeyedAnimation(const std::filesystem::path& path, con
   std::stringstream text;
   text << in.rdbuf();
   return ParseKeyedAnimation(text.str(), path.string(), rig);
+}
+
+std::string KeyedAnimationJson(const KeyedAnimation& animation, const FaceRig& rig) {
+  // Rounded so the file stays readable: microseconds and millionths are far below what a frame or
+  // an activation can show.
+  auto keys_json = [](const std::vector<Key>& keys) {
+    json list = json::array();
+    for (const Key& k : keys) {
+      list.push_back({std::round(k.time_s * 1e6) / 1e6, std::round(double(k.value) * 1e6) / 1e6});
+    }
+    return list;
+  };
+  json doc = {{"format", "mimic-keys"}, {"duration_s", animation.duration_s}};
+  json muscles = json::object(), bulge = json::object();
+  for (const MuscleTrack& track : animation.tracks) {
+    (track.bulge ? bulge : muscles)[rig.muscles()[track.muscle].name] = keys_json(track.keys);
+  }
+  doc["muscles"] = std::move(muscles);
+  doc["bulge"] = std::move(bulge);
+  if (!animation.tongue.empty()) {
+    json tongue = json::array();
+    for (const TongueKey& k : animation.tongue) tongue.push_back({k.time_s, k.viseme});
+    doc["tongue"] = std::move(tongue);
+  }
+  json eyes = {{"seed", animation.eye_seed}, {"procedural", animation.procedural_eyes}};
+  if (!animation.blink_l.empty()) eyes["blink_l"] = keys_json(animation.blink_l);
+  if (!animation.blink_r.empty()) eyes["blink_r"] = keys_json(animation.blink_r);
+  doc["eyes"] = std::move(eyes);
+  return doc.dump(1) + "\n";
+}
+
+Status WriteKeyedAnimation(const std::filesystem::path& path,
+                           const KeyedAnimation& animation,
+                           const FaceRig& rig) {
+  return WriteTextFile(path, KeyedAnimationJson(animation, rig));
 }
 
 EyeMotion::EyeMotion(uint32_t seed) : random_(seed) {}

@@ -198,6 +198,7 @@ struct Retargeter::Impl {
   std::vector<Eigen::Vector3f> last_deltas;  // the last good frame's muscle deltas, for held frames
   tracking::RigidTransform last_head;
   face::RigPose pose;
+  StabilizedFrame stabilized;
 };
 
 Retargeter::Retargeter() : impl_(std::make_unique<Impl>()) {}
@@ -524,19 +525,29 @@ Eigen::Vector3d Retargeter::ToCapture(const Eigen::Vector3f& model_mm,
   return head.Apply(setup_.face_to_capture.Apply(model_mm.cast<double>()));
 }
 
+tracking::RigidTransform Retargeter::ModelHead(const tracking::RigidTransform& head) const {
+  // x_capture = R (s A m + c) + t, read back through the reference similarity: A^T R A m plus
+  // A^T (R c + t - c) / s.
+  const Similarity& a = setup_.face_to_capture;
+  tracking::RigidTransform model;
+  model.rotation = Eigen::Quaterniond(a.rotation.transpose() * head.rotation.toRotationMatrix() * a.rotation);
+  model.rotation.normalize();
+  model.translation = a.rotation.transpose() * (head.Apply(a.translation) - a.translation) / a.scale;
+  return model;
+}
+
 void Retargeter::Drive(std::span<const Eigen::Vector3d> capture_mm,
                        std::span<const uint8_t> valid,
                        DrivenFrame* out) {
+  Stabilize(capture_mm, valid, &impl_->stabilized);
+  Drive(impl_->stabilized, out);
+}
+
+void Retargeter::Stabilize(std::span<const Eigen::Vector3d> capture_mm,
+                           std::span<const uint8_t> valid,
+                           StabilizedFrame* out) {
   Impl& im = *impl_;
   const auto& markers = template_.markers;
-  const size_t n = markers.size();
-  const face::FaceRig& rig = *rig_;
-  out->virtual_markers_mm.resize(n);
-  out->virtual_markers_capture_mm.resize(n);
-  out->filled_markers = 0;
-  out->degenerate_triangles = 0;
-  out->held = false;
-  out->head_held = false;
   auto usable = [&](size_t i) {
     return i < capture_mm.size() && i < valid.size() && valid[i] && capture_mm[i].allFinite();
   };
@@ -551,6 +562,7 @@ void Retargeter::Drive(std::span<const Eigen::Vector3d> capture_mm,
   }
   std::optional<tracking::RigidTransform> head;
   if (im.head_used.size() >= 3) head = tracking::FitRigid(im.head_used, im.head_observed);
+  out->head_held = false;
   if (head && head->translation.allFinite() && head->rotation.coeffs().allFinite()) {
     im.last_head = *head;
   } else {
@@ -560,18 +572,37 @@ void Retargeter::Drive(std::span<const Eigen::Vector3d> capture_mm,
 
   // Face markers in the model frame, as displacements from the neutral.
   const Similarity& a = setup_.face_to_capture;
+  out->displacement_mm.resize(markers.size(), Eigen::Vector3f::Zero());
+  out->observed.assign(markers.size(), 0);
   auto take = [&](uint32_t i) {
-    im.have[i] = usable(i);
-    im.displacement_before[i] = im.displacement[i];
-    if (!im.have[i]) return false;
+    if (!usable(i)) return false;
     const Eigen::Vector3d stabilized = im.last_head.ApplyInverse(capture_mm[i]);
-    im.displacement[i] =
+    out->displacement_mm[i] =
         (a.rotation.transpose() * (stabilized - markers[i].position_mm) / a.scale).cast<float>();
+    out->observed[i] = 1;
     return true;
   };
-  size_t seen = 0;
-  for (uint32_t i : im.driving) seen += take(i) ? 1 : 0;
+  out->driving_observed = 0;
+  for (uint32_t i : im.driving) out->driving_observed += take(i) ? 1 : 0;
   for (uint32_t i : im.lids) take(i);
+}
+
+void Retargeter::Drive(const StabilizedFrame& frame, DrivenFrame* out) {
+  Impl& im = *impl_;
+  const face::FaceRig& rig = *rig_;
+  out->filled_markers = 0;
+  out->degenerate_triangles = 0;
+  out->held = false;
+  out->head_held = frame.head_held;
+  out->head = frame.head;
+  auto take = [&](uint32_t i) {
+    im.have[i] = frame.observed[i];
+    im.displacement_before[i] = im.displacement[i];
+    if (im.have[i]) im.displacement[i] = frame.displacement_mm[i];
+  };
+  for (uint32_t i : im.driving) take(i);
+  for (uint32_t i : im.lids) take(i);
+  const size_t seen = frame.driving_observed;
 
   auto& all = out->state.all_muscle_delta_mm;
   if (double(seen) < im.options.min_marker_share * double(im.driving.size())) {
@@ -664,10 +695,24 @@ void Retargeter::Drive(std::span<const Eigen::Vector3d> capture_mm,
     im.last_deltas.assign(all.begin(), all.end());
   }
   rig.EvaluateFromMuscleDeltas(im.pose, &out->state);
-  out->jaw_opening_deg = im.pose.muscles[0].contraction * rig.definition().jaw.max_opening_deg;
-  out->blink_l = im.pose.blink_l;
-  out->blink_r = im.pose.blink_r;
+  FinishFrame(im.pose, out);
+}
 
+void Retargeter::Pose(const face::RigPose& pose, const tracking::RigidTransform& head, DrivenFrame* out) {
+  *out = DrivenFrame{};
+  out->head = head;
+  rig_->Evaluate(pose, &out->state);
+  FinishFrame(pose, out);
+}
+
+void Retargeter::FinishFrame(const face::RigPose& pose, DrivenFrame* out) {
+  Impl& im = *impl_;
+  const size_t n = template_.markers.size();
+  out->jaw_opening_deg = pose.muscles[0].contraction * rig_->definition().jaw.max_opening_deg;
+  out->blink_l = pose.blink_l;
+  out->blink_r = pose.blink_r;
+  out->virtual_markers_mm.resize(n);
+  out->virtual_markers_capture_mm.resize(n);
   im.evaluator->Evaluate(out->state.positions_mm, im.virtual_scratch);
   for (size_t i = 0; i < n; ++i) {
     if (!im.has_virtual[i]) {

@@ -171,6 +171,33 @@ TEST(MimicCli, LiveTakesItsOptionsFromAConfigFileAndDiagnosesSilence) {
   EXPECT_NE(toml.output.find("127.0.0.1:47996"), std::string::npos) << toml.output;
 }
 
+// VMC out needs a template to solve activations from, and a destination that resolves.
+TEST(MimicCli, LiveVmcNamesWhatIsWrong) {
+  const std::string take_template = std::string(MIMIC_ASSET_DIR) + "/takes/facial-sing.template.csv";
+  const CliRun unresolved = Mimic({"live",
+                                   "--natnet",
+                                   "udp://127.0.0.1:47995",
+                                   "--template",
+                                   take_template,
+                                   "--vmc",
+                                   "udp://no-such-host.invalid:39539",
+                                   "--headless",
+                                   "--duration",
+                                   "1"});
+  EXPECT_EQ(unresolved.exit_code, 1);
+  EXPECT_NE(unresolved.output.find("no-such-host.invalid"), std::string::npos) << unresolved.output;
+  const CliRun untemplated = Mimic({"live",
+                                    "--natnet",
+                                    "udp://127.0.0.1:47995",
+                                    "--vmc",
+                                    "udp://127.0.0.1:39539",
+                                    "--headless",
+                                    "--duration",
+                                    "1"});
+  EXPECT_EQ(untemplated.exit_code, 1);
+  EXPECT_NE(untemplated.output.find("VMC output needs a template"), std::string::npos) << untemplated.output;
+}
+
 TEST(MimicCli, HelpListsTheCommands) {
   const CliRun run = Mimic({"--help"});
   EXPECT_EQ(run.exit_code, 0);
@@ -499,6 +526,58 @@ TEST(MimicRetargetCli, RetargetsACleanedTakeWithEveryOutput) {
             10);
 }
 
+// Mocap into editable keys: the solve reports its fit next to the direct retarget's, and the keys
+// play back through `mimic animate`.
+TEST(MimicRetargetCli, SolveWritesKeysThatAnimatePlays) {
+  mimic::testing::TempDir dir;
+  const std::string sim = (dir / "sim").string();
+  ASSERT_EQ(Mimic({"simulate", "--out", sim, "--seconds", "2", "--faults", "none", "--seed", "8"}).exit_code,
+            0);
+  const std::string keys = (dir / "keys.json").string(), report = (dir / "report.json").string();
+  const std::string weights = (dir / "weights.csv").string();
+  const CliRun run = Mimic({"solve",
+                            sim + "/truth.c3d",
+                            "--template",
+                            sim + "/template.csv",
+                            "--out",
+                            keys,
+                            "--report",
+                            report,
+                            "--blendshapes-out",
+                            weights});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("face re-animated from the keys vs captured: median"), std::string::npos)
+      << run.output;
+  EXPECT_NE(run.output.find("direct geometric retarget vs captured: median"), std::string::npos)
+      << run.output;
+  std::ifstream report_file(report);
+  const auto stats = nlohmann::json::parse(report_file);
+  EXPECT_EQ(stats["frames"], 240);
+  EXPECT_EQ(stats["held_frames"], 0);
+  EXPECT_LE(stats["iterations_max"].get<int>(), 8);
+  // The simulated performer is the rig itself: its activations reproduce the markers closely.
+  EXPECT_LT(stats["reanimated"]["median_mm"].get<double>(), 0.5);
+  EXPECT_LT(stats["reanimated"]["p95_mm"].get<double>(), 1.5);
+  EXPECT_LT(stats["keys"].get<int>(), 240 * int(stats["values"].size()));
+  std::ifstream weights_file(weights);
+  std::string header;
+  std::getline(weights_file, header);
+  EXPECT_EQ(header.rfind("frame,time_s,eyeBlinkLeft,", 0), 0u) << header;
+  EXPECT_NE(header.find(",jawOpen,"), std::string::npos);
+  EXPECT_NE(header.find(",Blink_R"), std::string::npos);
+
+  const std::string frames = (dir / "frames").string();
+  const CliRun animate = Mimic({"animate", "--keys", keys, "--out", frames, "--fps", "5", "--size", "64x48"});
+  ASSERT_EQ(animate.exit_code, 0) << animate.output;
+  EXPECT_EQ(std::distance(std::filesystem::directory_iterator(frames), std::filesystem::directory_iterator()),
+            11);
+
+  const CliRun missing =
+      Mimic({"solve", sim + "/nothing.c3d", "--template", sim + "/template.csv", "--out", keys});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.output.find("nothing.c3d"), std::string::npos) << missing.output;
+}
+
 TEST(MimicRetargetCli, MarkerSetFitAndLayout) {
   mimic::testing::TempDir dir;
   const std::string sim = (dir / "sim").string();
@@ -544,4 +623,79 @@ TEST(MimicRetargetCli, MarkerSetFitAndLayout) {
                "Nope"});
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.output.find("holdout: label Nope is not in the template"), std::string::npos) << run.output;
+}
+
+TEST(MimicRetargetCli, ExportsAGlbOfTheTakeAndNamesATakeWithoutFrames) {
+  mimic::testing::TempDir dir;
+  const std::string sim = (dir / "sim").string(), clean = (dir / "clean.c3d").string();
+  ASSERT_EQ(Mimic({"simulate", "--out", sim, "--seconds", "1", "--seed", "6"}).exit_code, 0);
+  ASSERT_EQ(Mimic({"clean", sim + "/raw.c3d", "--template", sim + "/template.csv", "--out", clean}).exit_code,
+            0);
+  const std::string glb = (dir / "face.glb").string();
+  auto export_args = [&](const std::string& take) {
+    return std::vector<std::string>{"export",
+                                    take,
+                                    "--template",
+                                    sim + "/template.csv",
+                                    "--markerset",
+                                    Asset("face/ict/markerset.json"),
+                                    "--out",
+                                    glb};
+  };
+  // The GLB's JSON chunk (its length is the word at byte 12).
+  auto read_gltf = [&] {
+    std::ifstream in(glb, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+    EXPECT_EQ(bytes.substr(0, 4), "glTF");
+    size_t length = 0;
+    for (int i = 3; i >= 0 && bytes.size() > 20; --i) length = length << 8 | uint8_t(bytes[12 + size_t(i)]);
+    return nlohmann::json::parse(bytes.substr(std::min<size_t>(20, bytes.size()), length), nullptr, false);
+  };
+
+  CliRun run = Mimic(export_args(clean));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  for (const std::string& line : {std::string("frames: 120 at 120 Hz (1 s)"),
+                                  std::string("(the fewest that keep every frame within 0.5 mm rms)"),
+                                  std::string("skin error: rms per frame max "),
+                                  std::string(", max vertex error "),
+                                  "wrote " + glb + ": "}) {
+    EXPECT_NE(run.output.find(line), std::string::npos) << line << "\n" << run.output;
+  }
+  nlohmann::json gltf = read_gltf();
+  ASSERT_FALSE(gltf.is_discarded());
+  const size_t targets = gltf["meshes"][0]["weights"].size();
+  EXPECT_GE(targets, 1u);
+  EXPECT_NE(run.output.find("morph targets: " + std::to_string(targets) + " "), std::string::npos)
+      << run.output;
+  // One animation at the capture rate: morph weights, and the head's motion on the node.
+  const auto& animation = gltf["animations"][0];
+  EXPECT_EQ(animation["channels"].size(), 3u);
+  const auto& times = gltf["accessors"][animation["samplers"][0]["input"].get<size_t>()];
+  EXPECT_EQ(times["count"], 120);
+  EXPECT_NEAR(times["max"][0].get<double>(), 119.0 / 120.0, 1e-6);
+
+  std::vector<std::string> args = export_args(clean);
+  args.insert(args.end(), {"--targets", "3"});
+  run = Mimic(args);
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("morph targets: 3 (as asked)"), std::string::npos) << run.output;
+  gltf = read_gltf();
+  ASSERT_FALSE(gltf.is_discarded());
+  EXPECT_EQ(gltf["meshes"][0]["weights"].size(), 3u);
+
+  // The same take cut where its frames begin (the header's data block, word 9): an error naming it.
+  std::ifstream in(clean, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GT(bytes.size(), 18u);
+  const size_t data_block = uint8_t(bytes[16]) | size_t(uint8_t(bytes[17])) << 8;
+  const std::string empty = (dir / "empty.c3d").string();
+  {
+    std::ofstream out(empty, std::ios::binary);
+    out.write(bytes.data(), long((data_block - 1) * 512));
+  }
+  std::filesystem::remove(glb);
+  run = Mimic(export_args(empty));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find(empty + ": no frames to export"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(glb));
 }

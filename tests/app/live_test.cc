@@ -15,6 +15,7 @@
 #include <fstream>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <thread>
 
 #include "mimic/app/frame_sequence.h"
@@ -24,6 +25,7 @@
 #include "mimic/capture/c3d_reader.h"
 #include "mimic/capture/natnet_client.h"
 #include "mimic/capture/natnet_server.h"
+#include "mimic/capture/osc.h"
 #include "mimic/capture/replay_source.h"
 #include "support/ict_rig.h"
 #include "support/temp_dir.h"
@@ -328,6 +330,84 @@ TEST(LivePipeline, RestreamsLabeledMarkersAndDelaysTheFaceShown) {
   EXPECT_GT(head_tracked.load(), frames.load() * 9 / 10);
   EXPECT_GT(shown_checks, 10);
   EXPECT_EQ(shown_too_early, 0);
+}
+
+// VMC out: every processed frame becomes one VMC frame (the head, OK, T, every blendshape, Apply
+// last) that an OSC decoder reads; a receiver that is not there costs failures, never frames.
+TEST(LivePipeline, SendsVmcEveryFrameAndAMissingReceiverNeverStallsIt) {
+  const uint16_t vmc_port = FreePort();
+  auto listener = capture::UdpSocket::Bind("127.0.0.1", vmc_port);
+  ASSERT_TRUE(listener.ok());
+  std::atomic<bool> done{false};
+  std::atomic<int64_t> applies{0}, complete{0}, bad{0};
+  std::atomic<float> max_jaw{0.0f};
+  std::jthread receiver([&] {
+    std::vector<uint8_t> buffer(65536);
+    std::vector<capture::osc::Message> messages;
+    std::set<std::string> names;
+    bool head = false;
+    while (!done.load()) {
+      sockaddr_in from{};
+      auto n = listener->Receive(buffer, 50, &from);
+      if (!n.ok() || *n == 0) continue;
+      if (!capture::osc::DecodePacket(std::span(buffer).first(*n), &messages).ok()) {
+        ++bad;
+        continue;
+      }
+      for (const auto& m : messages) {
+        if (m.address == "/VMC/Ext/Bone/Pos") {
+          head = std::get<std::string_view>(m.arguments[0]) == "Head";
+          for (size_t a = 1; a < m.arguments.size(); ++a)
+            head = head && std::isfinite(std::get<float>(m.arguments[a]));
+        } else if (m.address == "/VMC/Ext/Blend/Val") {
+          const std::string name(std::get<std::string_view>(m.arguments[0]));
+          names.insert(name);
+          const float v = std::get<float>(m.arguments[1]);
+          if (!(v >= 0.0f && v <= 1.0f)) ++bad;
+          if (name == "jawOpen") max_jaw = std::max(max_jaw.load(), v);
+        } else if (m.address == "/VMC/Ext/Blend/Apply") {
+          ++applies;
+          // 52 ARKit names and 17 VRM presets, and the head, in the frame Apply closes.
+          if (names.size() == 69 && names.count("mouthSmileLeft") && names.count("Blink_R") && head)
+            ++complete;
+          names.clear();
+          head = false;
+        }
+      }
+    }
+  });
+  const LiveRun run = RunTake({}, 2.0, true, {}, [&](LiveOptions* options) {
+    options->vmc = "udp://127.0.0.1:" + std::to_string(vmc_port);
+    options->vmc_mapping = kAssets / "face" / "arkit-mapping.json";
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  done = true;
+  receiver.join();
+  ASSERT_NE(run.pipeline, nullptr);
+  const LiveCounters& c = run.pipeline->counters();
+  EXPECT_EQ(bad.load(), 0);
+  EXPECT_GT(c.processed.load(), 0);
+  EXPECT_EQ(c.vmc_frames.load(), c.processed.load());
+  EXPECT_EQ(c.vmc_failures.load(), 0);
+  EXPECT_EQ(applies.load(), c.processed.load());
+  EXPECT_EQ(complete.load(), applies.load());
+  EXPECT_GT(max_jaw.load(), 0.05f);  // the singer's jaw moves
+  EXPECT_GT(run.pipeline->Latencies().vmc.count, 0);
+
+  // Nobody on the port: the kernel refuses, the pipeline goes on.
+  const uint16_t closed_port = FreePort();
+  const LiveRun orphan = RunTake({}, 2.0, true, {}, [&](LiveOptions* options) {
+    options->vmc = "udp://127.0.0.1:" + std::to_string(closed_port);
+    options->vmc_mapping = kAssets / "face" / "arkit-mapping.json";
+  });
+  ASSERT_NE(orphan.pipeline, nullptr);
+  const LiveCounters& o = orphan.pipeline->counters();
+  EXPECT_GT(o.vmc_failures.load(), 0);
+  EXPECT_EQ(o.vmc_frames.load() + o.vmc_failures.load(), o.processed.load());
+  if (!kSanitized) {
+    EXPECT_EQ(o.processed.load() + o.dropped.load(), kTakeFrames);
+    EXPECT_EQ(o.dropped.load(), 0);
+  }
 }
 
 // A full disk (here a file-size limit) stops the recording loudly; the face goes on.

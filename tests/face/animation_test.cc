@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+
 #include "support/ict_rig.h"
 
 namespace mimic::face {
@@ -70,6 +73,62 @@ TEST(KeyedAnimation, BadKeysNameTheEntry) {
   EXPECT_EQ(error(R"({"format": 777779700000})"),
             "keys.json: not a mimic keys file (needs \"format\": \"mimic-keys\")");
   EXPECT_NE(error("{").find("keys.json: not valid JSON"), std::string::npos);
+}
+
+TEST(ReduceKeys, KeepsTheCurveWithinTheToleranceWithFewKeys) {
+  // A smile rising and falling, sampled at 120 Hz with a little solver noise.
+  std::vector<Key> dense;
+  for (int f = 0; f <= 480; ++f) {
+    const double t = f / 120.0;
+    const double smile = 0.8 * std::exp(-std::pow((t - 1.5) / 0.5, 2.0)) + 0.002 * std::sin(37.0 * t);
+    dense.push_back({t, float(std::clamp(smile, 0.0, 1.0))});
+  }
+  const std::vector<Key> keys = ReduceKeys(dense, 0.01f);
+  EXPECT_LT(keys.size(), dense.size() / 10);
+  EXPECT_EQ(keys.front().time_s, dense.front().time_s);
+  EXPECT_EQ(keys.back().time_s, dense.back().time_s);
+  for (const Key& k : dense) ASSERT_NEAR(SampleKeys(keys, k.time_s), k.value, 0.01f) << k.time_s;
+  // A zero tolerance keeps what a curve through fewer keys cannot give exactly.
+  EXPECT_GT(ReduceKeys(dense, 0.0f).size(), keys.size());
+  EXPECT_EQ(ReduceKeys(std::vector<Key>{{0.0, 0.5f}}, 0.01f).size(), 1u);
+}
+
+TEST(KeyedAnimation, WritesWhatItReadsWithKeyedBlinks) {
+  const FaceRig& rig = ShippedIctRig();
+  auto keys = ParseKeyedAnimation(R"({"format": "mimic-keys",
+      "muscles": {"zygomatic_major_l": [[0, 0], [0.5, 1], [1.0, 0]], "jaw": [[0, 0], [1.5, 0.4]]},
+      "bulge": {"mentalis": [[0, 0.25]]},
+      "tongue": [[0, "rest"], [0.4, "D-T"]],
+      "eyes": {"seed": 3, "procedural": true, "blink_l": [[0, 0], [0.2, 1], [0.4, 0]], "blink_r": [[0, 0.5]]}})",
+                                  "keys.json",
+                                  rig);
+  ASSERT_TRUE(keys.ok()) << keys.status().ToString();
+  EXPECT_TRUE(keys->keyed_blinks());
+  RigPose pose = rig.NeutralPose();
+  keys->SampleMuscles(0.2, &pose);
+  EXPECT_FLOAT_EQ(pose.blink_l, 1.0f);
+  EXPECT_FLOAT_EQ(pose.blink_r, 0.5f);
+  auto again = ParseKeyedAnimation(KeyedAnimationJson(*keys, rig), "written.json", rig);
+  ASSERT_TRUE(again.ok()) << again.status().ToString();
+  EXPECT_DOUBLE_EQ(again->duration_s, keys->duration_s);
+  EXPECT_EQ(again->eye_seed, 3u);
+  ASSERT_EQ(again->tracks.size(), keys->tracks.size());
+  ASSERT_EQ(again->tongue.size(), 2u);
+  for (double t = 0.0; t <= 1.6; t += 0.05) {
+    RigPose a = rig.NeutralPose(), b = rig.NeutralPose();
+    keys->SampleMuscles(t, &a);
+    again->SampleMuscles(t, &b);
+    for (size_t m = 0; m < a.muscles.size(); ++m) {
+      ASSERT_NEAR(a.muscles[m].contraction, b.muscles[m].contraction, 1e-6);
+      ASSERT_NEAR(a.muscles[m].bulge, b.muscles[m].bulge, 1e-6);
+    }
+    ASSERT_NEAR(a.blink_l, b.blink_l, 1e-6);
+    ASSERT_NEAR(a.blink_r, b.blink_r, 1e-6);
+  }
+  auto bad =
+      ParseKeyedAnimation(R"({"format": "mimic-keys", "eyes": {"blink_l": [[0, 2]]}})", "keys.json", rig);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().message(), "keys.json.eyes.blink_l[0]: value must be within [0, 1]");
 }
 
 TEST(EyeMotion, BlinksAndSaccadesAreSeededAndPlausible) {

@@ -3,6 +3,7 @@
 mimic_add_fuzzer(c3d_reader_fuzz DEPS mimic::capture)
 mimic_add_fuzzer(journal_fuzz DEPS mimic::capture)
 mimic_add_fuzzer(natnet_fuzz DEPS mimic::capture)
+mimic_add_fuzzer(osc_fuzz DEPS mimic::capture)
 mimic_add_fuzzer(obj_parser_fuzz DEPS mimic::face)
 mimic_add_fuzzer(rig_definition_fuzz DEPS mimic::face)
 mimic_add_fuzzer(keys_fuzz DEPS mimic::face)

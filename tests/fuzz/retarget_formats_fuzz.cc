@@ -1,7 +1,9 @@
-// libFuzzer target for the retarget formats read from users: markerset.json and hints.csv. Any
+// libFuzzer target for the retarget formats read from users: markerset.json, hints.csv and the
+// blendshape mapping. Any
 // text must parse or fail with a message naming the source; what parses must hold what the
 // formats promise (unique non-empty labels, triangles within the mesh, barycentric coordinates
-// that are non-negative and sum to one, finite offsets and hint positions).
+// that are non-negative and sum to one, finite offsets and hint positions, blendshape weights
+// within [0, 1] whatever the solved values).
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -9,6 +11,7 @@
 #include <set>
 #include <string_view>
 
+#include "mimic/retarget/blendshape_mapping.h"
 #include "mimic/retarget/marker_set.h"
 #include "mimic/retarget/marker_set_fit.h"
 
@@ -29,6 +32,18 @@ const mimic::face::FaceMesh& TinyMesh() {
     return m;
   }();
   return *mesh;
+}
+
+// Solved values a mapping may name, as the shipped rig's solver has them.
+const std::vector<mimic::retarget::ActivationParameter>& Parameters() {
+  static const auto* parameters = [] {
+    auto* p = new std::vector<mimic::retarget::ActivationParameter>();
+    for (const char* name :
+         {"jaw", "zygomatic_major_l", "zygomatic_major_l.bulge", "mentalis", "blink_l", "blink_r"})
+      p->push_back({mimic::retarget::ActivationParameter::Kind::kContraction, 0, name});
+    return p;
+  }();
+  return *parameters;
 }
 
 }  // namespace
@@ -58,6 +73,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     }
   } else {
     Check(hints.status().message().starts_with("fuzz-hints.csv"), "hint errors name the source");
+  }
+  auto mapping = mimic::retarget::BlendshapeMapping::Parse(text, "fuzz-mapping.json", Parameters());
+  if (mapping.ok()) {
+    std::vector<float> weights(mapping->names().size());
+    for (double value : {0.0, 1.0, 1e30}) {
+      const std::vector<double> values(Parameters().size(), value);
+      mapping->Evaluate(values, weights);
+      for (float w : weights) Check(w >= 0.0f && w <= 1.0f, "weights within [0, 1]");
+    }
+  } else {
+    Check(mapping.status().message().starts_with("fuzz-mapping.json"), "mapping errors name the source");
   }
   return 0;
 }

@@ -34,6 +34,7 @@ struct StageLatency {
 // From arrival of a frame's datagram to each stage.
 struct LatencySummary {
   StageLatency tracked, ready, shown;
+  StageLatency vmc;  // the VMC frame handed to the kernel
 };
 
 StageLatency Summarize(const LatencyHistogram& histogram);

@@ -20,6 +20,7 @@
 #include "mimic/capture/udp.h"
 #include "mimic/core/status.h"
 #include "mimic/face/rig.h"
+#include "mimic/retarget/activation_solver.h"
 #include "mimic/retarget/marker_set.h"
 #include "mimic/retarget/retargeter.h"
 #include "mimic/tracking/marker_template.h"
@@ -37,8 +38,13 @@ struct LiveOptions {
   const face::FaceRig* rig = nullptr;            // the model the face is driven on; needed with a template
   std::filesystem::path record_dir;              // empty: no recording
   std::optional<capture::UdpEndpoint> restream;  // labeled markers and the head, as NatNet 3.0
-  double delay_ms = 0.0;                         // the face is shown this much later (delayed feedback)
-  size_t process_queue_frames = 64;              // receive -> processing
+  // VMC out ("udp://HOST:PORT"; empty: none): activations solved from the markers every frame,
+  // mapped to ARKit and VRM blendshapes by `vmc_mapping`, and the head. Needs a template.
+  std::string vmc;
+  std::filesystem::path vmc_mapping;
+  retarget::ActivationSolveOptions activation;
+  double delay_ms = 0.0;             // the face is shown this much later (delayed feedback)
+  size_t process_queue_frames = 64;  // receive -> processing
   tracking::OnlineOptions tracking;
   retarget::RetargetOptions retarget;
 
@@ -72,6 +78,7 @@ struct LiveCounters {
   std::atomic<int64_t> last_points{0}, last_labeled{0};
   std::atomic<int64_t> last_frame_arrival_ns{0};
   std::atomic<int64_t> acquisitions{0};
+  std::atomic<int64_t> vmc_frames{0}, vmc_failures{0};  // VMC frames sent, and those the kernel refused
   std::atomic<bool> acquired{false};
   std::atomic<bool> recording{false}, recording_failed{false};
 };

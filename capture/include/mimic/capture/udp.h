@@ -64,6 +64,13 @@ class UdpSocket {
                          bool* truncated = nullptr);
   Status SendTo(std::span<const uint8_t> datagram, const sockaddr_in& to);
 
+  // Sends to `to` only from then on, so that the kernel reports what ICMP says of it (a closed
+  // port as ECONNREFUSED on a later send), which an unconnected socket never hears.
+  Status Connect(const sockaddr_in& to);
+  // One datagram to the connected address, without waiting and without formatting anything, for a
+  // sender that must not block and counts its failures: 0, or the errno (EAGAIN: buffer full).
+  int TrySend(std::span<const uint8_t> datagram);
+
   uint16_t local_port() const;
   int receive_buffer_bytes() const;  // what the kernel granted
   int fd() const { return fd_; }

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <random>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -21,13 +22,22 @@ struct Key {
   float value = 0.0f;
 };
 
-// One muscle's contraction or bulge over time, interpolated by a monotone cubic so it never
-// overshoots its keys (and so stays within [0, 1]).
+// A value over time from its keys (strictly increasing times), interpolated by a monotone cubic
+// so it never overshoots them (and so stays within [0, 1]); before the first key the first value,
+// after the last the last.
+float SampleKeys(std::span<const Key> keys, double time_s);
+
+// The fewest of `dense` keys (a value sampled every frame, as solved from motion capture) whose
+// curve stays within `tolerance` of every one of them: what an animator can edit. The first and
+// last keys are always kept.
+std::vector<Key> ReduceKeys(std::span<const Key> dense, float tolerance);
+
+// One muscle's contraction or bulge over time.
 struct MuscleTrack {
   uint32_t muscle = 0;
   bool bulge = false;
   std::vector<Key> keys;  // strictly increasing times
-  float Sample(double time_s) const;
+  float Sample(double time_s) const { return SampleKeys(keys, time_s); }
 };
 
 struct TongueKey {
@@ -39,11 +49,14 @@ struct KeyedAnimation {
   double duration_s = 0.0;
   std::vector<MuscleTrack> tracks;
   std::vector<TongueKey> tongue;  // the pose to move towards from each key's time on
+  // Keyed blinks (KEYS.json's eyes.blink_l / blink_r), which replace the procedural ones.
+  std::vector<Key> blink_l, blink_r;
   uint32_t eye_seed = 1;
   bool procedural_eyes = true;
 
-  // Sets the pose's muscle activations at `time_s` (other fields untouched).
+  // Sets the pose's muscle activations and keyed blinks at `time_s` (other fields untouched).
   void SampleMuscles(double time_s, RigPose* pose) const;
+  bool keyed_blinks() const { return !blink_l.empty() || !blink_r.empty(); }
 };
 
 // Reads KEYS.json against `rig` (muscle and viseme names must exist in it); `source` names the
@@ -52,6 +65,12 @@ Result<KeyedAnimation> ParseKeyedAnimation(std::string_view json_text,
                                            std::string_view source,
                                            const FaceRig& rig);
 Result<KeyedAnimation> ReadKeyedAnimation(const std::filesystem::path& path, const FaceRig& rig);
+// KEYS.json text that ParseKeyedAnimation reads back to the same animation (times and values to
+// the microsecond and 1e-6).
+std::string KeyedAnimationJson(const KeyedAnimation& animation, const FaceRig& rig);
+Status WriteKeyedAnimation(const std::filesystem::path& path,
+                           const KeyedAnimation& animation,
+                           const FaceRig& rig);
 
 // Blinks and saccades as a deterministic function of time for a given seed. Blinks come every
 // 2-6 s (close in 0.1 s, open in 0.2 s); saccades every 0.4-2.5 s to within +-10 degrees yaw and

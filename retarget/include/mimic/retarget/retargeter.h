@@ -72,6 +72,18 @@ struct DrivenFrame {
   bool head_held = false;        // too few head markers: the last head pose was kept
 };
 
+// A frame's markers with the head's motion removed: where the retargeter and the activation solver
+// start. Sizes stay the same across frames, so a reused StabilizedFrame does not allocate.
+struct StabilizedFrame {
+  tracking::RigidTransform head;  // capture frame: x_frame = R x_reference + t
+  bool head_held = false;         // too few head markers: the last head pose was kept
+  // Per template marker (only the driving and lid markers are filled in): its displacement from
+  // the neutral in the model frame, and whether the frame saw it.
+  std::vector<Eigen::Vector3f> displacement_mm;
+  std::vector<uint8_t> observed;
+  size_t driving_observed = 0;
+};
+
 class Retargeter {
  public:
   // `rig` (built on its mesh) is the model; it must outlive the retargeter. The template gives the
@@ -95,14 +107,30 @@ class Retargeter {
   // 0 where a marker has no data). Never produces NaN: missing and non-finite data degrade as
   // DrivenFrame counts. Frames must come in time order (missing markers keep their last shape).
   void Drive(std::span<const Eigen::Vector3d> capture_mm, std::span<const uint8_t> valid, DrivenFrame* out);
+  // The same in two steps, for callers that also solve activations from the stabilized markers.
+  // Stabilize keeps the last good head pose for frames without enough head markers.
+  void Stabilize(std::span<const Eigen::Vector3d> capture_mm,
+                 std::span<const uint8_t> valid,
+                 StabilizedFrame* out);
+  void Drive(const StabilizedFrame& frame, DrivenFrame* out);
+
+  // The morphed face at given activations instead of from markers (the rig's own forward model):
+  // `out` as Drive fills it, with `head` placing it in the capture.
+  void Pose(const face::RigPose& pose, const tracking::RigidTransform& head, DrivenFrame* out);
 
   // The model frame of a frame's head into capture coordinates.
   Eigen::Vector3d ToCapture(const Eigen::Vector3f& model_mm, const tracking::RigidTransform& head) const;
+  // A frame's head motion (capture frame) as a rigid motion of the model frame, in the model's
+  // millimetres: the driven face placed by it is where the capture saw the head, seen from the
+  // reference frame's face (what engines and exporters want for the head bone or node).
+  tracking::RigidTransform ModelHead(const tracking::RigidTransform& head) const;
 
   ~Retargeter();
 
  private:
   Retargeter();
+  // The frame's jaw, blinks and virtual markers from its evaluated state.
+  void FinishFrame(const face::RigPose& pose, DrivenFrame* out);
   struct Impl;
   std::unique_ptr<Impl> impl_;
   RetargetSetup setup_;
