@@ -229,6 +229,24 @@ struct Step {
   bool Sustained() const { return dropped == 0 && send_errors == 0 && processed == sent; }
 };
 
+// A NatNet server on loopback streaming to `data_port` and answering on `command_port`.
+Result<std::unique_ptr<capture::NatNetServer>> OpenLoopbackServer(uint16_t data_port, uint16_t command_port) {
+  capture::NatNetServerOptions options;
+  options.destination = {"127.0.0.1", data_port};
+  options.local_ip = "127.0.0.1";
+  options.command_port = command_port;
+  return capture::NatNetServer::Open(options);
+}
+
+// Frame `i` of the take as the server sends it.
+void FillFrame(const StreamTake& take, int64_t i, double timestamp_s, natnet::FrameOfData* frame) {
+  frame->labeled_markers = take.Frame(i);
+  frame->other_markers_m.clear();
+  for (const auto& m : frame->labeled_markers) frame->other_markers_m.push_back(m.position_m);
+  frame->frame_number = int32_t(i + 1);
+  frame->timestamp_s = timestamp_s;
+}
+
 // A live pipeline (the take's template, the shipped rig and marker set) fed frames of the take by a
 // NatNet server over loopback. One thread streams; the pipeline's own threads receive and process.
 class Feed {
@@ -254,11 +272,7 @@ class Feed {
     if (!pipeline.ok()) return pipeline.status();
     feed->pipeline_ = std::move(pipeline.value());
     feed->setup_seconds_ = std::chrono::duration<double>(Clock::now() - setup_start).count();
-    capture::NatNetServerOptions server_options;
-    server_options.destination = {"127.0.0.1", *data_port};
-    server_options.local_ip = "127.0.0.1";
-    server_options.command_port = *command_port;
-    auto server = capture::NatNetServer::Open(server_options);
+    auto server = OpenLoopbackServer(*data_port, *command_port);
     if (!server.ok()) return server.status();
     feed->server_ = std::move(server.value());
     MIMIC_RETURN_IF_ERROR(feed->pipeline_->Start());
@@ -274,11 +288,7 @@ class Feed {
     Step step;
     const auto start = Clock::now();
     for (int64_t i = 0; i < count; ++i) {
-      frame_.labeled_markers = take_.Frame(next_);
-      frame_.other_markers_m.clear();
-      for (const auto& m : frame_.labeled_markers) frame_.other_markers_m.push_back(m.position_m);
-      frame_.frame_number = int32_t(next_ + 1);
-      frame_.timestamp_s = timestamp_s_;
+      FillFrame(take_, next_, timestamp_s_, &frame_);
       ++next_;
       timestamp_s_ += 1.0 / rate_hz;
       WaitForFrame(start, rate_hz, i);
@@ -338,11 +348,7 @@ Result<Quantiles> MeasureVmcEndToEnd(const StreamTake& take,
   if (!command_port.ok()) return command_port.status();
   auto vmc_socket = capture::UdpSocket::Bind("127.0.0.1", 0);
   if (!vmc_socket.ok()) return vmc_socket.status();
-  capture::NatNetServerOptions server_options;
-  server_options.destination = {"127.0.0.1", *data_port};
-  server_options.local_ip = "127.0.0.1";
-  server_options.command_port = *command_port;
-  auto server = capture::NatNetServer::Open(server_options);
+  auto server = OpenLoopbackServer(*data_port, *command_port);
   if (!server.ok()) return server.status();
 
   const std::string natnet = "udp://127.0.0.1:" + std::to_string(*data_port);
@@ -410,11 +416,7 @@ Result<Quantiles> MeasureVmcEndToEnd(const StreamTake& take,
   // measured run restarts the numbering.
   natnet::FrameOfData frame;
   auto send = [&](int64_t i) {
-    frame.labeled_markers = take.Frame(i);
-    frame.other_markers_m.clear();
-    for (const auto& m : frame.labeled_markers) frame.other_markers_m.push_back(m.position_m);
-    frame.frame_number = int32_t(i + 1);
-    frame.timestamp_s = double(i) / kLiveRateHz;
+    FillFrame(take, i, double(i) / kLiveRateHz, &frame);
     const int64_t at = capture::SteadyNowNs();
     (void)server.value()->Send(&frame);
     return at;

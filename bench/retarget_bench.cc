@@ -22,15 +22,22 @@ const app::SimulatedCapture& Take() {
   return *take;
 }
 
-void BM_RetargetFrame(benchmark::State& state) {
-  const app::SimulatedCapture& take = Take();
+// The take's retargeter; null, with the benchmark skipped, when it cannot be made.
+std::unique_ptr<Retargeter> TakeRetargeter(benchmark::State& state) {
   auto created = Retargeter::Create(
-      testing::ShippedIctRig(), testing::ShippedLayoutMarkerSet(), take.marker_template, {});
+      testing::ShippedIctRig(), testing::ShippedLayoutMarkerSet(), Take().marker_template, {});
   if (!created.ok()) {
     state.SkipWithError(created.status().ToString().c_str());
-    return;
+    return nullptr;
   }
-  Retargeter& r = **created;
+  return std::move(created.value());
+}
+
+void BM_RetargetFrame(benchmark::State& state) {
+  const app::SimulatedCapture& take = Take();
+  const auto created = TakeRetargeter(state);
+  if (!created) return;
+  Retargeter& r = *created;
   const Session& truth = take.truth;
   const size_t n = truth.marker_count();
   std::vector<std::vector<Eigen::Vector3d>> frames(size_t(truth.frame_count()),
@@ -59,13 +66,9 @@ BENCHMARK(BM_RetargetFrame)->Unit(benchmark::kMicrosecond);
 
 void BM_ActivationSolveFrame(benchmark::State& state) {
   const app::SimulatedCapture& take = Take();
-  auto created = Retargeter::Create(
-      testing::ShippedIctRig(), testing::ShippedLayoutMarkerSet(), take.marker_template, {});
-  if (!created.ok()) {
-    state.SkipWithError(created.status().ToString().c_str());
-    return;
-  }
-  Retargeter& r = **created;
+  const auto created = TakeRetargeter(state);
+  if (!created) return;
+  Retargeter& r = *created;
   auto solver = ActivationSolver::Create(r, {});
   if (!solver.ok()) {
     state.SkipWithError(solver.status().ToString().c_str());

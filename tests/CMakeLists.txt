@@ -18,7 +18,7 @@ mimic_add_test(capture_test
     capture/journal_test.cc
     capture/natnet_test.cc
     capture/vmc_test.cc
-  DEPS mimic::capture mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
+  DEPS mimic::capture mimic::retarget mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 mimic_add_test(app_test
   SOURCES app/cli_test.cc

@@ -17,15 +17,11 @@ namespace mimic::app {
 void AddExportCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand(
       "export", "Export a cleaned take, retargeted, as glTF 2.0 (GLB): the head, morph targets, animation");
-  static std::string take_path, template_path, markerset_path, out_path;
+  static TakeArgs take_args;
+  static std::string out_path;
   static retarget::MorphBasisOptions basis_options;
   static bool no_morph = false;
-  cmd->add_option("take", take_path, "Cleaned, labeled C3D (mimic clean)")->required();
-  cmd->add_option(
-         "--template", template_path, "template.csv of the take (roles: head markers give the head pose)")
-      ->required();
-  cmd->add_option(
-      "--markerset", markerset_path, "Marker set (markerset.json); default: the shipped layout's");
+  AddTakeOptions(cmd, &take_args);
   cmd->add_option("--out", out_path, "GLB file to write")->required();
   cmd->add_option("--targets",
                   basis_options.targets,
@@ -36,12 +32,12 @@ void AddExportCommand(CLI::App& cli, int* exit_code) {
   cmd->callback([exit_code] {
     const auto fail = FailureReporter("mimic export", exit_code);
     const auto start = std::chrono::steady_clock::now();
-    auto inputs = LoadTakeInputs("mimic export", take_path, template_path, markerset_path);
+    auto inputs = LoadTakeInputs("mimic export", take_args);
     if (!inputs.ok()) return fail(inputs.status());
     const Session& session = inputs->take.session;
-    if (session.frame_count() == 0) return fail(InvalidArgument(take_path + ": no frames to export"));
+    if (session.frame_count() == 0) return fail(InvalidArgument(take_args.take + ": no frames to export"));
     if (!(session.point_rate_hz > 0.0))
-      return fail(InvalidArgument(take_path + ": no point rate, so no times for the animation"));
+      return fail(InvalidArgument(take_args.take + ": no point rate, so no times for the animation"));
     retarget::RetargetOptions options;
     options.morph = !no_morph;
     auto created =
@@ -76,7 +72,7 @@ void AddExportCommand(CLI::App& cli, int* exit_code) {
     };
     auto counts = retarget::RetargetTake(session, retargeter, sink, progress);
     if (!counts.ok())
-      return fail(Status(counts.status().code(), take_path + ": " + counts.status().message()));
+      return fail(Status(counts.status().code(), take_args.take + ": " + counts.status().message()));
 
     auto step_start = std::chrono::steady_clock::now();
     auto basis_progress = [&step_start](std::string_view step, int64_t done, int64_t total) {
@@ -91,7 +87,8 @@ void AddExportCommand(CLI::App& cli, int* exit_code) {
       step_start = std::chrono::steady_clock::now();
     };
     auto basis = builder->Build(basis_progress);
-    if (!basis.ok()) return fail(Status(basis.status().code(), take_path + ": " + basis.status().message()));
+    if (!basis.ok())
+      return fail(Status(basis.status().code(), take_args.take + ": " + basis.status().message()));
 
     const size_t target_count = basis->target_count();
     for (size_t k = 0; k < target_count; ++k)

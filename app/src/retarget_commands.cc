@@ -40,18 +40,14 @@ std::vector<std::string> SplitLabels(const std::string& text) {
 void AddRetargetCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand("retarget",
                                  "Drive the face from a cleaned take: morph to the actor, then every frame");
-  static std::string take_path, template_path, markerset_path, out_dir, holdout, markers_out, video, obj_dir;
+  static TakeArgs take_args;
+  static std::string out_dir, holdout, markers_out, video, obj_dir;
   static retarget::RetargetOptions options;
   static bool no_morph = false, no_skin_fit = false;
   static int video_fps = 30;
   static double holdout_share = 0.0;
   static std::string video_size = "1280x480";
-  cmd->add_option("take", take_path, "Cleaned, labeled C3D (mimic clean)")->required();
-  cmd->add_option(
-         "--template", template_path, "template.csv of the take (roles: head markers give the head pose)")
-      ->required();
-  cmd->add_option(
-      "--markerset", markerset_path, "Marker set (markerset.json); default: the shipped layout's");
+  AddTakeOptions(cmd, &take_args);
   cmd->add_option("--out", out_dir, "Folder for summary.txt, stats.json, frames.csv and figure.png")
       ->required();
   cmd->add_option("--holdout", holdout, "Labels kept from driving the face, to measure it: L1,L2,...");
@@ -76,7 +72,7 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
       ->capture_default_str();
   cmd->callback([exit_code] {
     const auto fail = FailureReporter("mimic retarget", exit_code);
-    auto inputs = LoadTakeInputs("mimic retarget", take_path, template_path, markerset_path);
+    auto inputs = LoadTakeInputs("mimic retarget", take_args);
     if (!inputs.ok()) return fail(inputs.status());
     const ShippedFace& face = inputs->face;
     const tracking::MarkerTemplate& marker_template = inputs->marker_template;
@@ -193,7 +189,7 @@ void AddRetargetCommand(CLI::App& cli, int* exit_code) {
     };
     auto counts = retarget::RetargetTake(take.session, retargeter, sink, progress);
     if (!counts.ok())
-      return fail(Status(counts.status().code(), take_path + ": " + counts.status().message()));
+      return fail(Status(counts.status().code(), take_args.take + ": " + counts.status().message()));
     if (video_sink) {
       if (Status s = video_sink->Close(); !s.ok()) return fail(s);
     }

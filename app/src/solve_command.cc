@@ -30,16 +30,12 @@ double Percentile(std::vector<double> values, double q) {
 
 void AddSolveCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand("solve", "Solve a cleaned take's muscle activations into editable keys");
-  static std::string take_path, template_path, markerset_path, out_path, report_path, blendshapes_path,
-      mapping_path;
+  static TakeArgs take_args;
+  static std::string out_path, report_path, blendshapes_path, mapping_path;
   static float key_tolerance = 0.005f;
   static bool no_morph = false, no_bulges = false;
   static retarget::ActivationSolveOptions options;
-  cmd->add_option("take", take_path, "Cleaned, labeled C3D (mimic clean)")->required();
-  cmd->add_option("--template", template_path, "template.csv of the take (head roles give the head pose)")
-      ->required();
-  cmd->add_option(
-      "--markerset", markerset_path, "Marker set (markerset.json); default: the shipped layout's");
+  AddTakeOptions(cmd, &take_args);
   cmd->add_option("--out", out_path, "KEYS.json for mimic animate --keys")->required();
   cmd->add_option("--report", report_path, "The fit and the solve's figures as JSON");
   cmd->add_option("--blendshapes-out", blendshapes_path, "ARKit and VRM blendshape weights per frame, CSV");
@@ -55,10 +51,10 @@ void AddSolveCommand(CLI::App& cli, int* exit_code) {
   cmd->add_flag("--no-bulges", no_bulges, "Solve contractions, the jaw and blinks only");
   cmd->callback([exit_code] {
     const auto fail = FailureReporter("mimic solve", exit_code);
-    auto inputs = LoadTakeInputs("mimic solve", take_path, template_path, markerset_path);
+    auto inputs = LoadTakeInputs("mimic solve", take_args);
     if (!inputs.ok()) return fail(inputs.status());
     const Session& take = inputs->take.session;
-    if (take.frame_count() == 0) return fail(InvalidArgument(take_path + ": the take has no frames"));
+    if (take.frame_count() == 0) return fail(InvalidArgument(take_args.take + ": the take has no frames"));
     retarget::RetargetOptions retarget_options;
     retarget_options.morph = !no_morph;
     auto created = retarget::Retargeter::Create(
@@ -124,7 +120,7 @@ void AddSolveCommand(CLI::App& cli, int* exit_code) {
     };
     auto counts = retarget::RetargetTake(take, retargeter, solve, progress("solving"));
     if (!counts.ok())
-      return fail(Status(counts.status().code(), take_path + ": " + counts.status().message()));
+      return fail(Status(counts.status().code(), take_args.take + ": " + counts.status().message()));
     if (blendshapes.is_open()) {
       blendshapes.close();
       if (!blendshapes) return fail(IoError(blendshapes_path + ": cannot write"));

@@ -9,7 +9,17 @@
 #include "mimic/retarget/marker_set.h"
 #include "mimic/tracking/marker_template.h"
 
+namespace CLI {
+class App;
+}
+
 namespace mimic::app {
+
+// The take, its template and the marker set, as the commands name them on the command line.
+struct TakeArgs {
+  std::string take, template_path, markerset;
+};
+void AddTakeOptions(CLI::App* cmd, TakeArgs* args);
 
 struct TakeInputs {
   ShippedFace face;
@@ -19,9 +29,6 @@ struct TakeInputs {
 };
 
 // The take's reader warnings go to stderr, prefixed with `command`.
-Result<TakeInputs> LoadTakeInputs(const std::string& command,
-                                  const std::string& take_path,
-                                  const std::string& template_path,
-                                  const std::string& markerset_path);
+Result<TakeInputs> LoadTakeInputs(const std::string& command, const TakeArgs& args);
 
 }  // namespace mimic::app

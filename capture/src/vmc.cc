@@ -112,6 +112,17 @@ UnityPose ToUnity(const VmcHeadPose& head) {
   return out;
 }
 
+std::array<float, 7> HeadBoneValues(const VmcHeadPose& head) {
+  const UnityPose pose = ToUnity(head);
+  return {float(pose.position_m.x()),
+          float(pose.position_m.y()),
+          float(pose.position_m.z()),
+          float(pose.rotation.x()),
+          float(pose.rotation.y()),
+          float(pose.rotation.z()),
+          float(pose.rotation.w())};
+}
+
 Result<std::unique_ptr<VmcSender>> VmcSender::Create(std::string_view destination,
                                                      std::vector<std::string> blend_names) {
   auto endpoint = ParseDestination(destination);
@@ -186,15 +197,8 @@ void VmcSender::Send(double time_s, std::span<const float> values, const VmcHead
     send_failures_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  const UnityPose pose = ToUnity(head);
-  const double head_values[7] = {pose.position_m.x(),
-                                 pose.position_m.y(),
-                                 pose.position_m.z(),
-                                 pose.rotation.x(),
-                                 pose.rotation.y(),
-                                 pose.rotation.z(),
-                                 pose.rotation.w()};
-  for (int i = 0; i < 7; ++i) osc::StoreFloat32(head_at_[i], float(head_values[i]));
+  const std::array<float, 7> head_values = HeadBoneValues(head);
+  for (size_t i = 0; i < 7; ++i) osc::StoreFloat32(head_at_[i], head_values[i]);
   osc::StoreFloat32(time_at_, float(time_s));
   for (size_t i = 0; i < values.size(); ++i) osc::StoreFloat32(blend_at_[i], values[i]);
   // Every datagram is tried: the receiver still gets the rest of a frame one of them missed.

@@ -7,6 +7,7 @@
 #include <numbers>
 #include <sstream>
 
+#include "mimic/core/json_text.h"
 #include "mimic/core/text_file.h"
 
 namespace mimic::face {
@@ -135,14 +136,9 @@ Status ReadTracks(
 Result<KeyedAnimation> ParseKeyedAnimation(std::string_view text,
                                            std::string_view source,
                                            const FaceRig& rig) {
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    return InvalidArgument(std::string(source) + ": not valid JSON at byte " + std::to_string(e.byte));
-  } catch (const json::exception& e) {  // numbers out of range, such as 1e400
-    return InvalidArgument(std::string(source) + ": not valid JSON: " + e.what());
-  }
+  auto parsed = ParseJsonText(text, source);
+  if (!parsed.ok()) return parsed.status();
+  json doc = std::move(*parsed);
   const std::string path(source);
   if (!doc.is_object() || !doc.contains("format") || doc["format"] != "mimic-keys") {
     return InvalidArgument(path + ": not a mimic keys file (needs \"format\": \"mimic-keys\")");

@@ -9,6 +9,8 @@
 #include <set>
 #include <sstream>
 
+#include "mimic/core/json_text.h"
+
 namespace mimic::face {
 namespace {
 
@@ -345,16 +347,9 @@ const MuscleDefinition* RigDefinition::FindMuscle(std::string_view name) const {
 }
 
 Result<RigDefinition> ParseRigDefinition(std::string_view json_text, std::string_view source) {
-  json doc;
-  try {
-    doc = json::parse(json_text);
-  } catch (const json::parse_error& e) {
-    return InvalidArgument(std::string(source) + ": not valid JSON at byte " + std::to_string(e.byte) + ": " +
-                           e.what());
-  } catch (const json::exception& e) {
-    // A number beyond double's range (1e400) is an out_of_range error, not a parse_error.
-    return InvalidArgument(std::string(source) + ": not valid JSON: " + e.what());
-  }
+  auto parsed = ParseJsonText(json_text, source);
+  if (!parsed.ok()) return parsed.status();
+  json doc = std::move(*parsed);
   Status error;
   RigDefinition rig;
   FieldReader top(doc, std::string(source), &error);

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 #include <unordered_map>
 
+#include "mimic/core/json_text.h"
 #include "mimic/core/text_file.h"
 
 namespace mimic::retarget {
@@ -37,14 +38,9 @@ Result<BlendshapeMapping> BlendshapeMapping::Parse(std::string_view text,
                                                    const std::vector<ActivationParameter>& parameters) {
   using nlohmann::json;
   const std::string path(source);
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    return InvalidArgument(path + ": not valid JSON at byte " + std::to_string(e.byte));
-  } catch (const json::exception& e) {
-    return InvalidArgument(path + ": not valid JSON: " + e.what());
-  }
+  auto parsed = ParseJsonText(text, source);
+  if (!parsed.ok()) return parsed.status();
+  json doc = std::move(*parsed);
   if (!doc.is_object() || doc.value("format", "") != "mimic-blendshapes")
     return InvalidArgument(path +
                            ": not a mimic blendshape mapping (needs \"format\": \"mimic-blendshapes\")");

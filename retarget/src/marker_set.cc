@@ -6,6 +6,7 @@
 #include <set>
 #include <sstream>
 
+#include "mimic/core/json_text.h"
 #include "mimic/core/text_file.h"
 
 namespace mimic::retarget {
@@ -72,14 +73,9 @@ const VirtualMarker* MarkerSet::Find(std::string_view label) const {
 
 Result<MarkerSet> ParseMarkerSetJson(std::string_view text, std::string_view source, size_t triangle_count) {
   const std::string where(source);
-  json doc;
-  try {
-    doc = json::parse(text);
-  } catch (const json::parse_error& e) {
-    return DataLoss(where + ": not valid JSON at byte " + std::to_string(e.byte));
-  } catch (const json::exception& e) {
-    return DataLoss(where + ": not valid JSON: " + e.what());
-  }
+  auto parsed = ParseJsonText(text, source, StatusCode::kDataLoss);
+  if (!parsed.ok()) return parsed.status();
+  json doc = std::move(*parsed);
   if (!doc.is_object()) return DataLoss(where + ": must be a JSON object");
   const auto format = doc.find("format");
   if (format == doc.end() || *format != "mimic-markerset") {

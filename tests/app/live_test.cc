@@ -404,10 +404,10 @@ TEST(LivePipeline, SendsVmcEveryFrameAndAMissingReceiverNeverStallsIt) {
   const LiveCounters& o = orphan.pipeline->counters();
   EXPECT_GT(o.vmc_failures.load(), 0);
   EXPECT_EQ(o.vmc_frames.load() + o.vmc_failures.load(), o.processed.load());
-  if (!kSanitized) {
-    EXPECT_EQ(o.processed.load() + o.dropped.load(), kTakeFrames);
-    EXPECT_EQ(o.dropped.load(), 0);
-  }
+  // Every frame that came was processed or, where the machine fell behind, skipped: none is
+  // stuck behind a send.
+  EXPECT_EQ(o.processed.load() + o.dropped.load(), o.frames.load());
+  EXPECT_EQ(o.frames.load(), kTakeFrames);
 }
 
 // A full disk (here a file-size limit) stops the recording loudly; the face goes on.

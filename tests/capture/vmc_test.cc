@@ -556,16 +556,8 @@ size_t ExpectFrame(const std::vector<osc::Message>& messages,
   EXPECT_EQ(m[0].address, "/VMC/Ext/Bone/Pos");
   EXPECT_EQ(m[0].type_tags, "sfffffff");
   EXPECT_EQ(std::get<std::string_view>(m[0].arguments[0]), "Head");
-  const UnityPose pose = ToUnity(f.head);
-  const double expected_head[7] = {pose.position_m.x(),
-                                   pose.position_m.y(),
-                                   pose.position_m.z(),
-                                   pose.rotation.x(),
-                                   pose.rotation.y(),
-                                   pose.rotation.z(),
-                                   pose.rotation.w()};
-  for (int i = 0; i < 7; ++i)
-    EXPECT_EQ(std::get<float>(m[0].arguments[size_t(i) + 1]), float(expected_head[i])) << i;
+  const std::array<float, 7> expected_head = HeadBoneValues(f.head);
+  for (size_t i = 0; i < 7; ++i) EXPECT_EQ(std::get<float>(m[0].arguments[i + 1]), expected_head[i]) << i;
 
   EXPECT_EQ(m[1].address, "/VMC/Ext/OK");
   EXPECT_EQ(m[1].type_tags, "iiii");
@@ -950,16 +942,8 @@ TEST(VmcOscdump, DecodesEveryMessageInOrder) {
     EXPECT_EQ(m[0].types, "sfffffff");
     ASSERT_EQ(m[0].arguments.size(), 8u);
     EXPECT_EQ(m[0].arguments[0], "\"Head\"");
-    const UnityPose pose = ToUnity(f.head);
-    const double head[7] = {pose.position_m.x(),
-                            pose.position_m.y(),
-                            pose.position_m.z(),
-                            pose.rotation.x(),
-                            pose.rotation.y(),
-                            pose.rotation.z(),
-                            pose.rotation.w()};
-    for (size_t i = 0; i < 7; ++i)
-      ExpectPrinted(m[0].arguments[i + 1], float(head[i]), "head " + std::to_string(i));
+    const std::array<float, 7> head = HeadBoneValues(f.head);
+    for (size_t i = 0; i < 7; ++i) ExpectPrinted(m[0].arguments[i + 1], head[i], "head " + std::to_string(i));
 
     EXPECT_EQ(m[1].address, "/VMC/Ext/OK");
     EXPECT_EQ(m[1].types, "iiii");

@@ -6,28 +6,11 @@
 #include <string>
 #include <vector>
 
+#include "mimic/retarget/blendshape_mapping.h"
+
 namespace mimic::testing {
 
-inline std::vector<std::string> ArkitBlendNames() {
-  return {"eyeBlinkLeft",      "eyeLookDownLeft",    "eyeLookInLeft",
-          "eyeLookOutLeft",    "eyeLookUpLeft",      "eyeSquintLeft",
-          "eyeWideLeft",       "eyeBlinkRight",      "eyeLookDownRight",
-          "eyeLookInRight",    "eyeLookOutRight",    "eyeLookUpRight",
-          "eyeSquintRight",    "eyeWideRight",       "jawForward",
-          "jawLeft",           "jawRight",           "jawOpen",
-          "mouthClose",        "mouthFunnel",        "mouthPucker",
-          "mouthLeft",         "mouthRight",         "mouthSmileLeft",
-          "mouthSmileRight",   "mouthFrownLeft",     "mouthFrownRight",
-          "mouthDimpleLeft",   "mouthDimpleRight",   "mouthStretchLeft",
-          "mouthStretchRight", "mouthRollLower",     "mouthRollUpper",
-          "mouthShrugLower",   "mouthShrugUpper",    "mouthPressLeft",
-          "mouthPressRight",   "mouthLowerDownLeft", "mouthLowerDownRight",
-          "mouthUpperUpLeft",  "mouthUpperUpRight",  "browDownLeft",
-          "browDownRight",     "browInnerUp",        "browOuterUpLeft",
-          "browOuterUpRight",  "cheekPuff",          "cheekSquintLeft",
-          "cheekSquintRight",  "noseSneerLeft",      "noseSneerRight",
-          "tongueOut"};
-}
+inline std::vector<std::string> ArkitBlendNames() { return retarget::ArkitBlendshapeNames(); }
 
 inline std::vector<std::string> Vrm0PresetNames() {
   return {"Neutral",

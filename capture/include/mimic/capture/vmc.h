@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -37,6 +38,9 @@ struct UnityPose {
 // the right-handed frame into the left-handed one, so a turn to the subject's left stays a turn to
 // the avatar's left.
 UnityPose ToUnity(const VmcHeadPose& head);
+// The seven floats /VMC/Ext/Bone/Pos carries after the bone's name: position x y z, then the
+// quaternion x y z w, in Unity's convention.
+std::array<float, 7> HeadBoneValues(const VmcHeadPose& head);
 
 // Sends frames to one VMC receiver. The frame's datagrams are encoded once, at Create; Send patches
 // the values into them and sends them (no allocation, no formatting). Send is for one thread; the
