@@ -376,7 +376,7 @@ TEST(LivePipeline, SendsVmcEveryFrameAndAMissingReceiverNeverStallsIt) {
       }
     }
   });
-  const LiveRun run = RunTake({}, 2.0, true, {}, [&](LiveOptions* options) {
+  const LiveRun run = RunTake({}, 5.0, true, {}, [&](LiveOptions* options) {
     options->vmc = "udp://127.0.0.1:" + std::to_string(vmc_port);
     options->vmc_mapping = kAssets / "face" / "arkit-mapping.json";
   });
@@ -396,7 +396,7 @@ TEST(LivePipeline, SendsVmcEveryFrameAndAMissingReceiverNeverStallsIt) {
 
   // Nobody on the port: the kernel refuses, the pipeline goes on.
   const uint16_t closed_port = FreePort();
-  const LiveRun orphan = RunTake({}, 2.0, true, {}, [&](LiveOptions* options) {
+  const LiveRun orphan = RunTake({}, 5.0, true, {}, [&](LiveOptions* options) {
     options->vmc = "udp://127.0.0.1:" + std::to_string(closed_port);
     options->vmc_mapping = kAssets / "face" / "arkit-mapping.json";
   });
