@@ -1,5 +1,6 @@
 #include "mimic/core/box_qp.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 
 namespace mimic {
@@ -12,6 +13,13 @@ BoxQp::Result BoxQp::Solve(const Eigen::MatrixXd& h,
   const int n = int(b.size());
   Eigen::VectorXd& v = *x;
   bound_.resize(size_t(n));
+  // Sized once for the largest free set; the iterations work in their corners, so a per-frame
+  // solve does not allocate.
+  if (h_free_.rows() != n) {
+    h_free_.resize(n, n);
+    rhs_.resize(n);
+    y_.resize(n);
+  }
   for (int i = 0; i < n; ++i) {
     v[i] = std::clamp(v[i], lower[i], upper[i]);
     bound_[size_t(i)] = v[i] <= lower[i] ? kAtLower : v[i] >= upper[i] ? kAtUpper : kFree;
@@ -29,18 +37,19 @@ BoxQp::Result BoxQp::Solve(const Eigen::MatrixXd& h,
     const int m = int(free_.size());
     // The minimiser over the free variables with the bound ones held.
     if (m > 0) {
-      h_free_.resize(m, m);
-      rhs_.resize(m);
+      auto h_free = h_free_.topLeftCorner(m, m);
       for (int r = 0; r < m; ++r) {
         double sum = b[free_[size_t(r)]];
         for (int j = 0; j < n; ++j) {
           if (bound_[size_t(j)] != kFree) sum -= h(free_[size_t(r)], j) * v[j];
         }
         rhs_[r] = sum;
-        for (int c = 0; c < m; ++c) h_free_(r, c) = h(free_[size_t(r)], free_[size_t(c)]);
+        for (int c = 0; c < m; ++c) h_free(r, c) = h(free_[size_t(r)], free_[size_t(c)]);
       }
-      llt_.compute(h_free_);
-      y_ = llt_.solve(rhs_);
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(h_free);  // factorises in place
+      auto y = y_.head(m);
+      y = rhs_.head(m);
+      llt.solveInPlace(y);
       // Step towards it as far as the box allows; a variable that hits its bound is fixed there.
       double step = 1.0;
       int blocking = -1;

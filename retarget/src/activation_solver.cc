@@ -112,6 +112,9 @@ Result<std::unique_ptr<ActivationSolver>> ActivationSolver::Create(Retargeter& r
 
   s->linear_gram_.noalias() = s->linear_basis_.transpose() * s->linear_basis_;
   s->normal_.resize(long(n), long(n));
+  s->jacobian_.resize(long(rows), long(n));
+  s->target_.resize(long(rows));
+  s->weights_.resize(long(s->markers_.size()));
   s->marker_weight_.resize(long(s->markers_.size()));
   s->lower_ = Eigen::VectorXd::Zero(long(n));
   s->upper_ = Eigen::VectorXd::Ones(long(n));
@@ -197,11 +200,11 @@ void ActivationSolver::Solve(const StabilizedFrame& frame, ActivationFrame* out)
   values_ = previous_;
   if (!out->held) {
     const long r = 3 * long(rows_.size());
-    jacobian_.resize(r, n);
-    target_.resize(r);
-    weights_.resize(long(rows_.size()));
+    // Views of the first rows of buffers sized for every marker: no allocation per frame.
+    auto jacobian = jacobian_.topRows(r);
+    auto target = target_.head(r);
     // The linear columns do not change over the iterations; the tabulated ones are re-linearised.
-    jacobian_.setZero();
+    jacobian.setZero();
     for (size_t q = 0; q < rows_.size(); ++q) {
       for (size_t c = 0; c < linear_.size(); ++c) {
         jacobian_.block<3, 1>(3 * long(q), linear_[c]) =
@@ -246,12 +249,12 @@ void ActivationSolver::Solve(const StabilizedFrame& frame, ActivationFrame* out)
       }
       for (const Table& table : tables_) {
         const int k = table.parameter;
-        tabulated_column_.noalias() = jacobian_.transpose() * jacobian_.col(k);
+        tabulated_column_.noalias() = jacobian.transpose() * jacobian.col(k);
         normal_.col(k) = tabulated_column_;
         normal_.row(k) = tabulated_column_.transpose();
       }
       normal_.diagonal().array() += options_.ridge_mm2 + smoothness;
-      rhs_.noalias() = jacobian_.transpose() * target_;
+      rhs_.noalias() = jacobian.transpose() * target;
       rhs_ += smoothness * previous_;
       // Undo the weights on the linear columns for the next iteration's fresh weights.
       for (size_t q = 0; q < rows_.size(); ++q) {

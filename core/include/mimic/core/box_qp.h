@@ -4,7 +4,6 @@
 // in mimic use it.
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cstdint>
 #include <vector>
@@ -31,7 +30,6 @@ class BoxQp {
   std::vector<int> free_;
   Eigen::MatrixXd h_free_;
   Eigen::VectorXd rhs_, y_, gradient_;
-  Eigen::LLT<Eigen::MatrixXd> llt_;
 };
 
 }  // namespace mimic
