@@ -37,7 +37,8 @@ add_executable(mimic
   src/take_inputs.cc
   src/solve_command.cc
   src/live_command.cc
-  src/replay_command.cc)
+  src/replay_command.cc
+  src/calib_command.cc)
 target_compile_options(mimic PRIVATE ${MIMIC_WARNING_FLAGS})
 target_link_libraries(mimic PRIVATE mimic_app_render mimic::app mimic::tracking mimic::capture mimic::face mimic::viewer CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
 install(TARGETS mimic RUNTIME DESTINATION bin)

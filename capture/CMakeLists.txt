@@ -14,4 +14,15 @@ mimic_add_library(capture
     src/natnet_server.cc
     src/osc.cc
     src/vmc.cc
-  PUBLIC_DEPS mimic::core)
+    src/v4l2_io.cc
+    src/v4l2_camera.cc
+    src/v4l2_camera_set.cc
+    src/v4l2_mjpeg.cc
+    src/exposure_grouper.cc
+    src/synthetic_cameras.cc
+    src/blob_detector.cc
+    src/triangulation.cc
+    src/camera_markers.cc
+  PUBLIC_DEPS mimic::core mimic::calib
+  PRIVATE_DEPS opencv::imgproc opencv::core opencv::imgcodecs)
+

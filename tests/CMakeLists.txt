@@ -8,6 +8,11 @@ mimic_add_test(core_test
   SOURCES core/session_test.cc core/status_test.cc core/spsc_ring_test.cc core/triple_buffer_test.cc core/box_qp_test.cc
   DEPS mimic::core mimic_test_support)
 
+mimic_add_test(calib_test
+  SOURCES calib/bundle_adjustment_test.cc calib/wand_test.cc calib/floor_frame_test.cc
+    calib/board_test.cc calib/tag_detector_test.cc calib/intrinsics_test.cc calib/calibration_test.cc
+  DEPS mimic::calib mimic_test_support opencv::core opencv::imgproc opencv::imgcodecs)
+
 # GCC 12 at -O1 with the sanitizers reports -Wmaybe-uninitialized inside <regex> (a libstdc++
 # false positive), which the golden test's parser of the SDK client's printout uses.
 set_source_files_properties(capture/natnet_test.cc PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
@@ -19,6 +24,15 @@ mimic_add_test(capture_test
     capture/natnet_test.cc
     capture/vmc_test.cc
   DEPS mimic::capture mimic::retarget mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
+
+# The V4L2 cameras against a fake kernel; tests/vivid runs them against the real one.
+mimic_add_test(camera_capture_test
+  SOURCES capture/v4l2_camera_test.cc capture/fake_v4l2_io.cc
+  DEPS mimic::capture)
+
+mimic_add_test(cameras_test
+  SOURCES capture/synthetic_cameras_test.cc capture/triangulation_test.cc
+  DEPS mimic::capture mimic_test_support)
 
 mimic_add_test(app_test
   SOURCES app/cli_test.cc

@@ -16,7 +16,10 @@
 #include "face_render.h"
 #include "mimic/app/live_pipeline.h"
 #include "mimic/app/session_recording.h"
+#include "mimic/calib/calibration.h"
 #include "mimic/capture/replay_source.h"
+#include "mimic/capture/v4l2_camera.h"
+#include "mimic/capture/v4l2_camera_set.h"
 #include "video_sink.h"
 #if MIMIC_HAS_WINDOW
 #include "mimic/viewer/window.h"
@@ -95,9 +98,47 @@ Status ApplyConfigFile(const std::string& path, CLI::App* cmd) {
   return Status::Ok();
 }
 
+// The calibrated cameras of `args.cameras`, opened by identity, as the pipeline's marker source.
+// A calibrated camera that is not plugged in is an error naming it: a rig with a camera missing
+// is calibrated again or started without it in the file.
+Result<std::shared_ptr<capture::CameraMarkerSource>> OpenCameras(const LiveArgs& args) {
+  auto calibration = calib::ReadRigCalibration(args.cameras);
+  if (!calibration.ok()) return calibration.status();
+  capture::V4l2CameraSetOptions set;
+  for (const calib::CameraModel& camera : calibration->cameras) {
+    capture::V4l2CameraOptions c;
+    c.device = camera.id;
+    c.pixel_format = args.camera_format;
+    c.width = camera.intrinsics.width;
+    c.height = camera.intrinsics.height;
+    c.frames_per_second = args.camera_fps;
+    c.exposure_us = args.exposure_us;
+    c.gain = args.gain;
+    c.mjpeg_decoder = capture::DecodeMjpegToGrey;
+    set.cameras.push_back(c);
+  }
+  auto opened = capture::V4l2CameraSet::Open(set);
+  if (!opened.ok()) return Status(opened.status().code(), args.cameras + ": " + opened.status().message());
+  capture::CameraMarkerOptions marker_options;
+  marker_options.mask_sets = int(std::lround(args.mask_seconds * args.camera_fps));
+  auto source =
+      capture::CameraMarkerSource::Create(std::move(opened.value()), calibration->cameras, marker_options);
+  if (!source.ok()) return source.status();
+  if (marker_options.mask_sets > 0) {
+    std::cout << "learning the reflection mask: keep the volume empty for " << args.mask_seconds << " s\n";
+    MIMIC_RETURN_IF_ERROR((*source)->LearnReflections(2000));
+  }
+  return std::shared_ptr<capture::CameraMarkerSource>(std::move(source.value()));
+}
+
 // `face` is the shipped face, loaded when there is a template to drive it with.
 Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* face) {
   LiveOptions options;
+  if (!args.cameras.empty()) {
+    auto cameras = OpenCameras(args);
+    if (!cameras.ok()) return cameras.status();
+    options.cameras = std::move(cameras.value());
+  }
   auto server = capture::UdpEndpoint::Parse(args.natnet);
   if (!server.ok()) return server.status();
   options.natnet.server = *server;
@@ -407,6 +448,16 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
   cmd->add_option("--command-port", args.command_port, "The server's command port (0: the data port - 1)");
   cmd->add_flag("--unicast", args.unicast, "Ask the server to send to this machine (connect + keep-alive)");
   cmd->add_option("--natnet-version", args.natnet_version, "Bitstream to decode and ask for: 3.0, 4.1, ...");
+  cmd->add_option("--cameras",
+                  args.cameras,
+                  "mimic's own cameras instead of NatNet: the calibration file (mimic calib) naming them");
+  cmd->add_option("--camera-format", args.camera_format, "GREY, YUYV or MJPG (default: the best offered)");
+  cmd->add_option("--camera-fps", args.camera_fps, "Frame rate asked of the cameras")->capture_default_str();
+  cmd->add_option("--exposure-us", args.exposure_us, "Manual exposure in microseconds (-1: the camera's own)");
+  cmd->add_option("--gain", args.gain, "Manual gain in the camera's units (-1: the camera's own)");
+  cmd->add_option("--mask-seconds",
+                  args.mask_seconds,
+                  "Learn the cameras' reflection mask from this much empty scene before starting");
   cmd->add_option(
       "--record", args.record_dir, "Record the session (raw stream and labeled) into this new folder");
   cmd->add_option(

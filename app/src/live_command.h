@@ -27,6 +27,13 @@ struct LiveArgs {
   double duration_s = 0.0;  // 0: until interrupted
   std::string stats_path;
   double delay_ms = 0.0;
+  // mimic's own cameras instead of --natnet: the calibration file names them (by identity).
+  std::string cameras;
+  std::string camera_format;  // GREY, YUYV or MJPG; empty: the best the camera offers
+  double camera_fps = 120.0;
+  int exposure_us = -1;  // -1: the camera's own
+  int gain = -1;
+  double mask_seconds = 0.0;  // learn the reflection mask from this much empty scene first
 };
 
 // Runs the live appliance until `duration_s`, an interrupt, the window closing or `finished`

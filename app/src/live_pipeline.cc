@@ -49,6 +49,27 @@ struct LabeledRecord {
   double timestamp_s = 0.0;
 };
 
+// What a camera session's raw journal holds: NatNet 3.0 frames (labeled-marker list with residuals).
+constexpr natnet::Version kCameraRecordVersion{3, 0, 0, 0};
+
+// A triangulated frame as a NatNet server sends unlabeled points: point-cloud markers with their
+// residual, stamped with the exposure (mid-exposure ticks, nanoseconds of the steady clock).
+void CameraFrameToNatNet(const StreamFrame& in, natnet::FrameOfData* out) {
+  out->frame_number = int32_t(in.points.frame_number);
+  out->timestamp_s = in.timestamp_s;
+  out->mid_exposure_ticks = uint64_t(in.points.capture_time_ns);
+  out->data_received_ticks = out->transmit_ticks = uint64_t(in.points.arrival_time_ns);
+  out->labeled_markers.resize(in.points.points.size());
+  for (size_t i = 0; i < in.points.points.size(); ++i) {
+    const MarkerPoint& p = in.points.points[i];
+    natnet::LabeledMarker& m = out->labeled_markers[i];
+    m.id = int32_t(i + 1);
+    m.position_m = (p.position_mm * 1e-3).cast<float>();
+    m.residual_m = float(p.residual_mm * 1e-3);
+    m.flags = natnet::kPointCloudSolved | natnet::kUnlabeled;
+  }
+}
+
 std::string Fixed(double value, int decimals) {
   char text[64];
   std::snprintf(text, sizeof text, "%.*f", decimals, value);
@@ -58,7 +79,7 @@ std::string Fixed(double value, int decimals) {
 }  // namespace
 
 Status LiveOptions::Validate() const {
-  MIMIC_RETURN_IF_ERROR(natnet.Validate());
+  if (!cameras) MIMIC_RETURN_IF_ERROR(natnet.Validate());
   if (marker_template && rig == nullptr)
     return InvalidArgument("live: a template needs the face rig to drive");
   if (!(delay_ms >= 0.0) || delay_ms > 10'000.0) return InvalidArgument("live: delay_ms must be 0 to 10000");
@@ -101,7 +122,8 @@ struct LivePipeline::Impl {
   std::string record_error, receive_error, recording_report;
   // The client's state as the receive thread last published it (once a second and on news).
   std::string listening, last_sender = "none yet", bitstream;
-  std::vector<std::string> diagnosis;  // when frames stopped coming
+  std::vector<std::string> diagnosis;  // when frames stopped coming, or cameras that are not streaming
+  capture::CameraMarkerHealth camera_health;
 
   // The processing thread's reused buffers.
   retarget::StabilizedFrame stabilized;
@@ -115,6 +137,12 @@ struct LivePipeline::Impl {
   natnet::FrameOfData restream_frame;
 
   void Receive(LiveCounters* counters);
+  void ReceiveCameras(LiveCounters* counters);
+  // Counts the frame's place in the sequence; false for a frame the face must not go back to.
+  bool Sequence(int64_t frame_number, FrameSequence* sequence, LiveCounters* counters);
+  void QueueForProcessing(const StreamFrame& frame, LiveCounters* counters);
+  void UpdateRates(const LiveCounters& counters, int64_t now_ns, int64_t* second_start, int64_t* frames_at_second,
+                   int64_t* datagrams_at_second);
   void PublishClientStatus(const LiveCounters& counters, int64_t now_ns);
   void Process(LiveCounters* counters);
   void Record(LiveCounters* counters);
@@ -174,11 +202,16 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
                     " blendshapes from " + std::to_string(m.solver->parameters().size()) +
                     " solved activations, and the head\n";
   }
-  auto client = capture::NatNetClient::Open(o.natnet);
-  if (!client.ok()) return client.status();
-  m.client = std::move(client.value());
-  m.listening = m.client->Describe();
-  m.bitstream = m.client->version().ToString() + (m.client->version_confirmed() ? "" : " (assumed)");
+  if (o.cameras) {
+    m.listening = o.cameras->Describe();
+    m.bitstream = "triangulated here, recorded as NatNet " + kCameraRecordVersion.ToString();
+  } else {
+    auto client = capture::NatNetClient::Open(o.natnet);
+    if (!client.ok()) return client.status();
+    m.client = std::move(client.value());
+    m.listening = m.client->Describe();
+    m.bitstream = m.client->version().ToString() + (m.client->version_confirmed() ? "" : " (assumed)");
+  }
   if (o.restream) {
     capture::NatNetServerOptions restream_options;
     restream_options.destination = *o.restream;
@@ -205,9 +238,9 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
     datagram_prototype.bytes.resize(kDatagramPrepared);
     m.raw_ring = std::make_unique<SpscRing<capture::NatNetDatagram>>(kRecordSlots, datagram_prototype);
     SessionRecorderOptions recorder_options;
-    recorder_options.natnet_version = m.client->version();
-    recorder_options.version_forced = o.natnet.version.has_value();
-    recorder_options.source = o.natnet.server.ToString();
+    recorder_options.natnet_version = m.client ? m.client->version() : kCameraRecordVersion;
+    recorder_options.version_forced = m.client ? o.natnet.version.has_value() : true;
+    recorder_options.source = m.client ? o.natnet.server.ToString() : "mimic cameras: " + o.cameras->Describe();
     auto recorder =
         SessionRecorder::Create(o.record_dir,
                                 o.marker_template ? o.marker_template->Labels() : std::vector<std::string>{},
@@ -249,7 +282,13 @@ Status LivePipeline::Start() {
   counters_.recording = m.recorder.has_value();
   if (m.recorder) m.record_thread = std::jthread([this] { impl_->Record(&counters_); });
   m.process_thread = std::jthread([this] { impl_->Process(&counters_); });
-  m.receive_thread = std::jthread([this] { impl_->Receive(&counters_); });
+  m.receive_thread = std::jthread([this] {
+    if (impl_->options.cameras) {
+      impl_->ReceiveCameras(&counters_);
+    } else {
+      impl_->Receive(&counters_);
+    }
+  });
   return Status::Ok();
 }
 
@@ -266,18 +305,7 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
   while (!stop.load(std::memory_order_relaxed)) {
     auto got = client->Receive(&datagram, 50);
     const int64_t now = SteadyNowNs();
-    if (now - second_start >= 1'000'000'000) {
-      const int64_t frames_now = counters->frames.load(std::memory_order_relaxed);
-      const int64_t datagrams_now = counters->datagrams.load(std::memory_order_relaxed);
-      const double seconds = double(now - second_start) * 1e-9;
-      fps.store(double(frames_now - frames_at_second) / seconds, std::memory_order_relaxed);
-      packets_per_second.store(double(datagrams_now - datagrams_at_second) / seconds,
-                               std::memory_order_relaxed);
-      frames_at_second = frames_now;
-      datagrams_at_second = datagrams_now;
-      second_start = now;
-      PublishClientStatus(*counters, now);
-    }
+    UpdateRates(*counters, now, &second_start, &frames_at_second, &datagrams_at_second);
     if (!got.ok()) {
       std::lock_guard lock(text_mutex);
       receive_error = got.status().ToString();
@@ -303,26 +331,102 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
     if (kind != capture::NatNetClient::Kind::kFrame) continue;
     counters->frames.fetch_add(1, std::memory_order_relaxed);
     counters->last_frame_arrival_ns.store(datagram.arrival_ns, std::memory_order_relaxed);
-    const FrameSequence::Kind order = sequence.Classify(frame.frame_number);
-    const FrameSequenceCounts& c = sequence.counts();
-    counters->duplicates.store(c.duplicates, std::memory_order_relaxed);
-    counters->out_of_order.store(c.out_of_order, std::memory_order_relaxed);
-    counters->missing.store(c.missing, std::memory_order_relaxed);
-    counters->restarts.store(c.restarts, std::memory_order_relaxed);
     // The face moves forward in time only: a duplicate or a frame overtaken by a later one is
     // recorded (above) but not tracked.
-    if (order == FrameSequence::Kind::kDuplicate || order == FrameSequence::Kind::kOutOfOrder) continue;
+    if (!Sequence(frame.frame_number, &sequence, counters)) continue;
     FramePoints(frame, client->version(), &decoded.points);
     decoded.points.arrival_time_ns = datagram.arrival_ns;
     decoded.points.capture_time_ns = int64_t(frame.timestamp_s * 1e9);
     decoded.timestamp_s = frame.timestamp_s;
-    counters->last_points.store(int64_t(decoded.points.points.size()), std::memory_order_relaxed);
-    if (process_ring->TryPush(decoded)) {
-      process_wake.fetch_add(1, std::memory_order_release);
-      process_wake.notify_one();
-    } else {
-      counters->dropped.fetch_add(1, std::memory_order_relaxed);
+    QueueForProcessing(decoded, counters);
+  }
+  receive_done = true;
+  process_wake.fetch_add(1, std::memory_order_release);
+  process_wake.notify_one();
+}
+
+void LivePipeline::Impl::UpdateRates(const LiveCounters& counters,
+                                     int64_t now_ns,
+                                     int64_t* second_start,
+                                     int64_t* frames_at_second,
+                                     int64_t* datagrams_at_second) {
+  if (now_ns - *second_start < 1'000'000'000) return;
+  const int64_t frames_now = counters.frames.load(std::memory_order_relaxed);
+  const int64_t datagrams_now = counters.datagrams.load(std::memory_order_relaxed);
+  const double seconds = double(now_ns - *second_start) * 1e-9;
+  fps.store(double(frames_now - *frames_at_second) / seconds, std::memory_order_relaxed);
+  packets_per_second.store(double(datagrams_now - *datagrams_at_second) / seconds, std::memory_order_relaxed);
+  *frames_at_second = frames_now;
+  *datagrams_at_second = datagrams_now;
+  *second_start = now_ns;
+  PublishClientStatus(counters, now_ns);
+}
+
+bool LivePipeline::Impl::Sequence(int64_t frame_number, FrameSequence* sequence, LiveCounters* counters) {
+  const FrameSequence::Kind order = sequence->Classify(frame_number);
+  const FrameSequenceCounts& c = sequence->counts();
+  counters->duplicates.store(c.duplicates, std::memory_order_relaxed);
+  counters->out_of_order.store(c.out_of_order, std::memory_order_relaxed);
+  counters->missing.store(c.missing, std::memory_order_relaxed);
+  counters->restarts.store(c.restarts, std::memory_order_relaxed);
+  return order != FrameSequence::Kind::kDuplicate && order != FrameSequence::Kind::kOutOfOrder;
+}
+
+void LivePipeline::Impl::QueueForProcessing(const StreamFrame& frame, LiveCounters* counters) {
+  counters->last_points.store(int64_t(frame.points.points.size()), std::memory_order_relaxed);
+  if (process_ring->TryPush(frame)) {
+    process_wake.fetch_add(1, std::memory_order_release);
+    process_wake.notify_one();
+  } else {
+    counters->dropped.fetch_add(1, std::memory_order_relaxed);
+  }
+}
+
+// The cameras' frames take the NatNet path's place: each set's points go to processing, and to the
+// recorder as the NatNet 3.0 frame a network system would have sent, so the raw journal, its C3D
+// and every replay tool treat a camera session like any other.
+void LivePipeline::Impl::ReceiveCameras(LiveCounters* counters) {
+  StreamFrame decoded;
+  decoded.points.points.reserve(kPointsPrepared);
+  natnet::FrameOfData frame;
+  capture::NatNetDatagram datagram;
+  datagram.bytes.reserve(kDatagramPrepared);
+  FrameSequence sequence;
+  int64_t second_start = SteadyNowNs(), frames_at_second = 0, datagrams_at_second = 0;
+  int64_t first_exposure_ns = -1;
+  PublishClientStatus(*counters, second_start);
+  while (!stop.load(std::memory_order_relaxed)) {
+    auto got = options.cameras->Next(&decoded.points, 50);
+    const int64_t now = SteadyNowNs();
+    UpdateRates(*counters, now, &second_start, &frames_at_second, &datagrams_at_second);
+    if (!got.ok()) {
+      std::lock_guard lock(text_mutex);
+      receive_error = got.status().ToString();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      continue;
     }
+    if (!*got) continue;
+    counters->frames.fetch_add(1, std::memory_order_relaxed);
+    counters->last_frame_arrival_ns.store(decoded.points.arrival_time_ns, std::memory_order_relaxed);
+    if (first_exposure_ns < 0) first_exposure_ns = decoded.points.capture_time_ns;
+    decoded.timestamp_s = double(decoded.points.capture_time_ns - first_exposure_ns) * 1e-9;
+    if (raw_ring) {
+      CameraFrameToNatNet(decoded, &frame);
+      datagram.arrival_ns = decoded.points.arrival_time_ns;
+      if (natnet::EncodeFrameOfData(frame, kCameraRecordVersion, &datagram.bytes).ok()) {
+        counters->datagrams.fetch_add(1, std::memory_order_relaxed);
+        counters->bytes.fetch_add(int64_t(datagram.bytes.size()), std::memory_order_relaxed);
+        if (raw_ring->TryPush(datagram)) {
+          counters->recorded_datagrams.fetch_add(1, std::memory_order_relaxed);
+        } else {
+          counters->record_dropped.fetch_add(1, std::memory_order_relaxed);
+        }
+      } else {
+        counters->decode_errors.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+    if (!Sequence(decoded.points.frame_number, &sequence, counters)) continue;
+    QueueForProcessing(decoded, counters);
   }
   receive_done = true;
   process_wake.fetch_add(1, std::memory_order_release);
@@ -333,6 +437,18 @@ void LivePipeline::Impl::PublishClientStatus(const LiveCounters& counters, int64
   const int64_t last = counters.last_frame_arrival_ns.load(std::memory_order_relaxed);
   const double silent_s = double(now_ns - (last != 0 ? last : started_ns.load())) * 1e-9;
   std::vector<std::string> lines;
+  if (options.cameras) {
+    const capture::CameraMarkerHealth health = options.cameras->Health();
+    const std::vector<capture::CameraInfo>& infos = options.cameras->cameras();
+    for (size_t c = 0; c < health.source.cameras.size() && c < infos.size(); ++c) {
+      if (!health.source.cameras[c].problem.empty())
+        lines.push_back("camera " + infos[c].id + ": " + health.source.cameras[c].problem);
+    }
+    std::lock_guard lock(text_mutex);
+    camera_health = health;
+    diagnosis = std::move(lines);
+    return;
+  }
   if (silent_s > 2.0) lines = client->Diagnose(silent_s);
   std::lock_guard lock(text_mutex);
   listening = client->Describe();
@@ -623,8 +739,26 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
   const LiveCounters& c = counters_;
   const LatencySummary latency = Latencies();
   std::vector<std::pair<std::string, std::string>> lines;
-  lines.emplace_back("source", m.options.natnet.server.ToString());
-  {
+  if (m.options.cameras) {
+    std::lock_guard lock(m.text_mutex);
+    lines.emplace_back("source", m.listening);
+    const capture::CameraMarkerHealth& h = m.camera_health;
+    const std::vector<capture::CameraInfo>& infos = m.options.cameras->cameras();
+    for (size_t i = 0; i < h.source.cameras.size() && i < infos.size(); ++i) {
+      const capture::CameraSourceHealth::Camera& camera = h.source.cameras[i];
+      lines.emplace_back("camera " + infos[i].id,
+                         (camera.streaming ? "" : "NOT STREAMING, ") + std::to_string(camera.frames) + " frames, " +
+                             std::to_string(camera.dropped) + " dropped, " + std::to_string(camera.reconnects) +
+                             " reconnects, " + std::to_string(i < h.blobs.size() ? h.blobs[i] : 0) + " blobs");
+    }
+    lines.emplace_back("triangulation",
+                       std::to_string(h.triangulation.points) + " points (" + std::to_string(h.triangulation.new_points) +
+                           " new), " + Fixed(h.triangulation.mean_residual_px, 2) + " px mean residual, " +
+                           std::to_string(h.triangulation.rejected_pairs) + " ghost pairs rejected, " +
+                           Fixed(h.process_ms, 2) + " ms per set, " + std::to_string(h.source.incomplete_sets) +
+                           " incomplete sets");
+  } else {
+    lines.emplace_back("source", m.options.natnet.server.ToString());
     std::lock_guard lock(m.text_mutex);
     lines.emplace_back("listening", m.listening);
     lines.emplace_back("last sender", m.last_sender);
@@ -676,7 +810,7 @@ std::string LivePipeline::ToJson() const {
                           {"max_ms", s.max_ms}};
   };
   nlohmann::json j = {
-      {"source", impl_->options.natnet.server.ToString()},
+      {"source", impl_->options.cameras ? impl_->options.cameras->Describe() : impl_->options.natnet.server.ToString()},
       {"bitstream",
        [&] {
          std::lock_guard lock(impl_->text_mutex);

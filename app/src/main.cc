@@ -29,6 +29,7 @@ int main(int argc, char** argv) {
   mimic::app::AddLiveCommand(cli, &exit_code);
   mimic::app::AddReplayCommand(cli, &exit_code);
   mimic::app::AddRecoverCommand(cli, &exit_code);
+  mimic::app::AddCalibCommand(cli, &exit_code);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -9,6 +9,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -27,7 +29,11 @@
 #include "mimic/capture/natnet_server.h"
 #include "mimic/capture/osc.h"
 #include "mimic/capture/replay_source.h"
+#include "mimic/capture/camera_markers.h"
+#include "mimic/capture/synthetic_cameras.h"
+#include "support/face_camera_rig.h"
 #include "support/ict_rig.h"
+#include "support/simulated_takes.h"
 #include "support/temp_dir.h"
 
 namespace mimic::app {
@@ -474,6 +480,101 @@ TEST(LivePipeline, WithoutATemplateItReceivesRecordsAndShowsThePoints) {
   EXPECT_TRUE(run.pipeline->shown().positions_mm.empty());
   EXPECT_TRUE(std::filesystem::exists(dir / "session" / kRawC3dName));
   EXPECT_FALSE(std::filesystem::exists(dir / "session" / kLabeledC3dName));
+}
+
+// mimic's own cameras in NatNet's place: a simulated performance rendered through four cameras in
+// front of the face, blobs triangulated, then tracked, retargeted and recorded as a network
+// session would be. The record holds the triangulated points, within half a millimetre of where
+// the markers were.
+TEST(LivePipeline, CamerasFeedThePipelineAsNatNetDoes) {
+  mimic::testing::TempDir dir;
+  const app::SimulatedCapture take = mimic::testing::Simulate(2.0, 5, app::FaultLevel::kNone);
+  const tracking::MarkerTemplate& marker_template = take.marker_template;
+  // Aim the cameras at the face: its markers lie in front of the headband's, spread least along
+  // the way the face looks.
+  Eigen::Vector3d face = Eigen::Vector3d::Zero(), band = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
+  const std::vector<size_t> face_markers = marker_template.IndicesWithRole(tracking::MarkerRole::kFace);
+  const std::vector<size_t> band_markers = marker_template.IndicesWithRole(tracking::MarkerRole::kHead);
+  for (size_t i : face_markers) face += marker_template.markers[i].position_mm / double(face_markers.size());
+  for (size_t i : band_markers) band += marker_template.markers[i].position_mm / double(band_markers.size());
+  for (size_t i : face_markers) {
+    const Eigen::Vector3d d = marker_template.markers[i].position_mm - face;
+    spread += d * d.transpose();
+  }
+  Eigen::Vector3d forward = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(spread).eigenvectors().col(0);
+  if (forward.dot(face - band) < 0.0) forward = -forward;
+
+  const Session& truth = take.truth;
+  capture::SyntheticRigOptions rig;
+  rig.cameras = mimic::testing::FaceCameraArc(6, face, forward);
+  rig.frames_per_second = truth.point_rate_hz;
+  rig.sets = truth.frame_count();
+  rig.real_time = true;
+  rig.image.marker_diameter_mm = 4.0;
+  rig.image.noise_sigma_dn = 2.0;
+  // In real time the rig's clock starts at the steady clock of the first set.
+  rig.markers = [&truth, start_ns = int64_t{-1}](int64_t time_ns, std::vector<Eigen::Vector3d>* out) mutable {
+    if (start_ns < 0) start_ns = time_ns;
+    const int64_t f = std::clamp<int64_t>(std::llround(double(time_ns - start_ns) * 1e-9 * truth.point_rate_hz),
+                                          0,
+                                          truth.frame_count() - 1);
+    out->clear();
+    for (const MarkerPoint& m : truth.Frame(f)) out->push_back(m.position_mm);
+  };
+  auto cameras = capture::SyntheticCameraRig::Create(rig);
+  ASSERT_TRUE(cameras.ok()) << cameras.status().ToString();
+  auto source = capture::CameraMarkerSource::Create(std::move(cameras.value()), rig.cameras);
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+
+  LiveOptions options;
+  options.cameras = std::move(source.value());
+  options.marker_template = marker_template;
+  options.rig = &testing::ShippedIctRig();
+  options.record_dir = dir / "session";
+  auto pipeline = LivePipeline::Create(options);
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status().ToString();
+  ASSERT_TRUE((*pipeline)->Start().ok());
+  const LiveCounters& c = (*pipeline)->counters();
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (c.frames.load() < truth.frame_count() && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  std::vector<std::pair<std::string, std::string>> health = (*pipeline)->HealthLines();
+  ASSERT_TRUE((*pipeline)->Stop().ok());
+
+  EXPECT_EQ(c.frames.load(), truth.frame_count());
+  EXPECT_EQ(c.missing.load(), 0);
+  EXPECT_TRUE(c.acquired.load());
+  EXPECT_EQ(c.recorded_datagrams.load(), truth.frame_count());
+  if (!kSanitized) {
+    EXPECT_GE(c.last_labeled.load(), int64_t(marker_template.size()) - 6);
+  }
+  const auto camera_line = std::find_if(health.begin(), health.end(), [](const auto& line) {
+    return line.first == "camera face-0";
+  });
+  ASSERT_NE(camera_line, health.end());
+  EXPECT_NE(camera_line->second.find(" 0 dropped"), std::string::npos) << camera_line->second;
+
+  auto raw = capture::ReadC3d(dir / "session" / kRawC3dName);
+  ASSERT_TRUE(raw.ok()) << raw.status().ToString();
+  ASSERT_EQ(raw->session.frame_count(), truth.frame_count());
+  std::vector<double> errors;
+  for (int64_t f = 0; f < truth.frame_count(); f += 10) {
+    for (const MarkerPoint& p : raw->session.Frame(f)) {
+      if (!p.valid) continue;
+      double nearest = 1e300;
+      for (const MarkerPoint& t : truth.Frame(f)) nearest = std::min(nearest, (t.position_mm - p.position_mm).norm());
+      errors.push_back(nearest);
+    }
+  }
+  ASSERT_GT(errors.size(), 20u * marker_template.size() * 9 / 10);
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LT(errors[errors.size() / 2], 0.5);
+  EXPECT_LT(errors[errors.size() * 95 / 100], 1.0);
+  std::printf("camera session: %zu points, error median %.3f / p95 %.3f / p99 %.3f mm\n", errors.size(),
+              errors[errors.size() / 2], errors[errors.size() * 95 / 100], errors[errors.size() * 99 / 100]);
 }
 
 // `mimic live --record` killed with SIGKILL mid-session: `mimic recover` rebuilds both C3D files

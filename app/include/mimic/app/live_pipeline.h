@@ -1,5 +1,6 @@
 // The live appliance's pipeline: a receive thread (NatNet datagrams in, decoded, sequence
-// checked), a processing thread (tracking, retargeting, the skin ready to draw) and a recorder
+// checked; or mimic's own cameras' images in, blobs triangulated into the same unlabeled points),
+// a processing thread (tracking, retargeting, the skin ready to draw) and a recorder
 // thread (the session's journals), joined by bounded single-producer queues. Towards the screen
 // the newest face wins through a triple buffer (a stale face is replaced and counted, never
 // queued); towards the recorder nothing is dropped while its 10 s queue has room, and the recorder
@@ -16,6 +17,7 @@
 #include <vector>
 
 #include "mimic/app/latency_histogram.h"
+#include "mimic/capture/camera_markers.h"
 #include "mimic/capture/natnet_client.h"
 #include "mimic/capture/udp.h"
 #include "mimic/core/status.h"
@@ -30,6 +32,9 @@ namespace mimic::app {
 
 struct LiveOptions {
   capture::NatNetClientOptions natnet;
+  // mimic's own cameras instead of a NatNet server (shared: options are copied). The recording
+  // then holds the triangulated points as NatNet 3.0 frames, so it replays like a network session.
+  std::shared_ptr<capture::CameraMarkerSource> cameras;
   // The actor's neutral markers with roles; without one the pipeline receives, records raw and
   // shows the points.
   std::optional<tracking::MarkerTemplate> marker_template;
