@@ -5,6 +5,9 @@ target_compile_options(mimic_bench PRIVATE ${MIMIC_WARNING_FLAGS})
 target_compile_definitions(mimic_bench PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 target_link_libraries(mimic_bench PRIVATE mimic::capture mimic::face mimic::viewer mimic::tracking mimic::retarget mimic::app benchmark::benchmark)
 target_include_directories(mimic_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests)
+# The board detector's views are warped with OpenCV (tests/calib/board_views.h).
+target_sources(mimic_bench PRIVATE tag_detector_bench.cc)
+target_link_libraries(mimic_bench PRIVATE opencv::imgproc opencv::core)
 
 # The live pipeline end to end over loopback UDP (its threads, queues and sockets): figures printed
 # as tables, not Google Benchmark.

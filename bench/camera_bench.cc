@@ -8,19 +8,18 @@
 #include "mimic/capture/blob_detector.h"
 #include "mimic/capture/synthetic_cameras.h"
 #include "mimic/capture/triangulation.h"
+#include "support/face_camera_rig.h"
 
 namespace mimic::capture {
 namespace {
 
 constexpr int kSets = 60;
 
-// 106 markers on a face-sized cap a metre from four cameras, turning and swaying.
+// 106 markers on a face-sized cap a metre from four cameras in an arc before it, turning.
 SyntheticRigOptions FaceRig() {
   SyntheticRigOptions o;
-  CameraRingOptions ring;
-  ring.radius_mm = 1000.0;
-  ring.height_mm = 500.0;
-  o.cameras = StandardCameraRing(4, 640, 480, ring).value();
+  o.cameras = mimic::testing::FaceCameraArc(4, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX());
+  o.image.marker_diameter_mm = 4.0;
   o.sets = kSets;
   o.image.noise_sigma_dn = 2.0;
   o.markers = [](int64_t time_ns, std::vector<Eigen::Vector3d>* out) {

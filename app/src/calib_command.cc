@@ -7,7 +7,9 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -43,8 +45,12 @@ std::string Paper(double width_mm, double height_mm) {
     const char* name;
     double w, h;
   };
-  for (const Size& s : {Size{"A4", 210.0, 297.0}, Size{"US Letter", 215.9, 279.4}, Size{"A3", 297.0, 420.0},
-                        Size{"A2", 420.0, 594.0}, Size{"A1", 594.0, 841.0}, Size{"A0", 841.0, 1189.0}}) {
+  for (const Size& s : {Size{"A4", 210.0, 297.0},
+                        Size{"US Letter", 215.9, 279.4},
+                        Size{"A3", 297.0, 420.0},
+                        Size{"A2", 420.0, 594.0},
+                        Size{"A1", 594.0, 841.0},
+                        Size{"A0", 841.0, 1189.0}}) {
     if ((width_mm <= s.w && height_mm <= s.h) || (width_mm <= s.h && height_mm <= s.w)) {
       return std::string("fits ") + s.name + (width_mm > s.w ? " landscape" : "");
     }
@@ -53,7 +59,8 @@ std::string Paper(double width_mm, double height_mm) {
 }
 
 void AddBoardCommand(CLI::App& calib, int* exit_code) {
-  auto* cmd = calib.add_subcommand("board", "Write a printable board of tag36h11 AprilTags and its BOARD.json");
+  auto* cmd =
+      calib.add_subcommand("board", "Write a printable board of tag36h11 AprilTags and its BOARD.json");
   static std::string out, json_out;
   static calib::BoardOptions board;
   static double dpi = 300.0;
@@ -82,8 +89,9 @@ void AddBoardCommand(CLI::App& calib, int* exit_code) {
       return fail(InvalidArgument(out + ": the board is written as .pdf or .png"));
     }
     if (!written.ok()) return fail(written);
-    const std::filesystem::path layout = json_out.empty() ? std::filesystem::path(path).replace_extension(".json")
-                                                          : std::filesystem::path(json_out);
+    const std::filesystem::path layout = json_out.empty()
+                                             ? std::filesystem::path(path).replace_extension(".json")
+                                             : std::filesystem::path(json_out);
     if (Status s = calib::WriteBoardJson(layout, board); !s.ok()) return fail(s);
     std::cout << "wrote " << out << ": " << board.columns << " x " << board.rows << " tag36h11 tags, ids "
               << board.first_id << ".." << board.first_id + board.tag_count() - 1 << ", black squares "
@@ -91,6 +99,14 @@ void AddBoardCommand(CLI::App& calib, int* exit_code) {
     std::cout << "sheet " << Fixed(board.sheet_width_mm(), 1) << " x " << Fixed(board.sheet_height_mm(), 1)
               << " mm (" << Paper(board.sheet_width_mm(), board.sheet_height_mm()) << ")"
               << (extension == ".png" ? " at " + Fixed(dpi, 0) + " dpi" : "") << "\n";
+    if (Paper(board.sheet_width_mm(), board.sheet_height_mm()).find("A4") == std::string::npos) {
+      // The largest whole-millimetre tag whose sheet fits A4 portrait (grid sizes in tag sizes).
+      const double wide = board.columns * (1.0 + board.spacing) - board.spacing;
+      const double high = board.rows * (1.0 + board.spacing) - board.spacing;
+      const double largest = std::floor(
+          std::min((210.0 - 2.0 * board.margin_mm) / wide, (297.0 - 2.0 * board.margin_mm) / high));
+      if (largest >= 8.0) std::cout << "(--tag-mm " << Fixed(largest, 0) << " fits A4)\n";
+    }
     std::cout << "print at 100 % (no fit to page), then measure a black square: it must be "
               << Fixed(board.tag_size_mm, 2) << " mm; glue the sheet flat on a rigid plate\n";
     std::cout << "wrote " << layout.string() << " (the board's layout, for mimic calib)\n";
@@ -142,9 +158,9 @@ void AddIntrinsicsCommand(CLI::App& calib, int* exit_code) {
       std::cout << view_files[v] << ": " << views[v].tag_ids.size() << " tags, "
                 << (view.used ? "RMS " + Fixed(view.rms_px, 3) + " px" : "not used: " + view.why_not) << "\n";
     }
-    std::cout << "camera " << camera_id << ": " << width << " x " << height << ", fx " << Fixed(k.fx, 2) << " fy "
-              << Fixed(k.fy, 2) << " (+-" << Fixed(100.0 * result->focal_uncertainty, 2) << " %), cx "
-              << Fixed(k.cx, 2) << " cy " << Fixed(k.cy, 2) << ", distortion";
+    std::cout << "camera " << camera_id << ": " << width << " x " << height << ", fx " << Fixed(k.fx, 2)
+              << " fy " << Fixed(k.fy, 2) << " (+-" << Fixed(100.0 * result->focal_uncertainty, 2)
+              << " %), cx " << Fixed(k.cx, 2) << " cy " << Fixed(k.cy, 2) << ", distortion";
     for (double d : k.distortion) std::cout << " " << Fixed(d, 5);
     std::cout << "\nreprojection RMS " << Fixed(result->rms_px, 3) << " px over " << result->observations
               << " corners, largest board tilt " << Fixed(result->max_tilt_deg, 1) << " degrees\n";

@@ -116,7 +116,8 @@ std::vector<Eigen::Vector3d> BoardPoints(const BoardOptions& options) {
 std::vector<BoardRect> BoardBlackRects(const BoardOptions& options) {
   std::vector<BoardRect> rects;
   if (!options.Validate().ok()) return rects;
-  std::unique_ptr<apriltag_family_t, void (*)(apriltag_family_t*)> family(tag36h11_create(), tag36h11_destroy);
+  std::unique_ptr<apriltag_family_t, void (*)(apriltag_family_t*)> family(tag36h11_create(),
+                                                                          tag36h11_destroy);
   const double s = options.tag_size_mm, bit = s / kBlackBits, pitch = options.pitch_mm();
   for (int row = 0; row < options.rows; ++row) {
     for (int col = 0; col < options.columns; ++col) {
@@ -186,12 +187,12 @@ Result<BoardImage> RenderBoard(const BoardOptions& options, double pixels_per_mm
 
 nlohmann::ordered_json BoardToJson(const BoardOptions& options) {
   return nlohmann::ordered_json{{"family", "tag36h11"},
-              {"columns", options.columns},
-              {"rows", options.rows},
-              {"tag_size_mm", options.tag_size_mm},
-              {"spacing", options.spacing},
-              {"first_id", options.first_id},
-              {"margin_mm", options.margin_mm}};
+                                {"columns", options.columns},
+                                {"rows", options.rows},
+                                {"tag_size_mm", options.tag_size_mm},
+                                {"spacing", options.spacing},
+                                {"first_id", options.first_id},
+                                {"margin_mm", options.margin_mm}};
 }
 
 Result<BoardOptions> BoardFromJson(const json& object, std::string_view where_view) {

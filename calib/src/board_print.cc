@@ -57,12 +57,13 @@ std::string Pt(double mm) {
 }  // namespace
 
 Status WriteBoardPdf(const std::filesystem::path& path, const BoardOptions& options) {
-  if (Status valid = options.Validate(); !valid.ok()) return InvalidArgument(path.string() + ": " + valid.message());
+  if (Status valid = options.Validate(); !valid.ok())
+    return InvalidArgument(path.string() + ": " + valid.message());
   // PDF's user space has y up, as the board frame; the sheet's bottom-left corner is the origin.
   std::string content = "0 g\n";
   for (const BoardRect& r : BoardBlackRects(options)) {
-    content += Pt(r.x0 + options.margin_mm) + " " + Pt(r.y0 + options.margin_mm) + " " + Pt(r.x1 - r.x0) + " " +
-               Pt(r.y1 - r.y0) + " re\n";
+    content += Pt(r.x0 + options.margin_mm) + " " + Pt(r.y0 + options.margin_mm) + " " + Pt(r.x1 - r.x0) +
+               " " + Pt(r.y1 - r.y0) + " re\n";
   }
   content += "f\n";
   const std::vector<std::string> objects = {

@@ -24,7 +24,9 @@ class Fields {
 
   const std::string& where() const { return where_; }
   std::string Name(const char* field) const { return where_ + "." + field; }
-  Status Error(const char* field, const std::string& what) const { return DataLoss(Name(field) + ": " + what); }
+  Status Error(const char* field, const std::string& what) const {
+    return DataLoss(Name(field) + ": " + what);
+  }
 
   const json* Find(const char* field) const {
     const auto it = object_.find(field);
@@ -95,7 +97,8 @@ Status ReadCamera(const json& item, const std::string& where, CameraModel* camer
   MIMIC_RETURN_IF_ERROR(p.Numbers(*rotation, p.Name("rotation_wxyz"), &q));
   Eigen::Quaterniond quaternion(q[0], q[1], q[2], q[3]);
   if (std::abs(quaternion.norm() - 1.0) > 1e-3) {
-    return p.Error("rotation_wxyz", "must be a unit quaternion (norm " + std::to_string(quaternion.norm()) + ")");
+    return p.Error("rotation_wxyz",
+                   "must be a unit quaternion (norm " + std::to_string(quaternion.norm()) + ")");
   }
   quaternion.normalize();
   const json* translation = p.Find("translation_mm");
@@ -218,7 +221,8 @@ Result<RigCalibration> ReadRigCalibration(const std::filesystem::path& path) {
 
 Status WriteRigCalibration(const std::filesystem::path& path, const RigCalibration& calibration) {
   const std::string where = path.string();
-  if (calibration.cameras.empty()) return InvalidArgument(where + ": a calibration needs at least one camera");
+  if (calibration.cameras.empty())
+    return InvalidArgument(where + ": a calibration needs at least one camera");
   if (calibration.quality.size() != calibration.cameras.size() && !calibration.quality.empty()) {
     return InvalidArgument(where + ": quality for " + std::to_string(calibration.quality.size()) +
                            " cameras, but " + std::to_string(calibration.cameras.size()) + " cameras");
@@ -231,8 +235,8 @@ Status WriteRigCalibration(const std::filesystem::path& path, const RigCalibrati
     const std::string name = where + ": camera \"" + c.id + "\"";
     if (c.id.empty()) return InvalidArgument(where + ": camera " + std::to_string(i) + " has no id");
     if (!seen.insert(c.id).second) return InvalidArgument(name + " appears twice");
-    if (k.width < 1 || k.height < 1 || k.width > 65535 || k.height > 65535 || !(k.fx > 0.0) || !(k.fy > 0.0) ||
-        !AllFinite(c)) {
+    if (k.width < 1 || k.height < 1 || k.width > 65535 || k.height > 65535 || !(k.fx > 0.0) ||
+        !(k.fy > 0.0) || !AllFinite(c)) {
       return InvalidArgument(name + ": image size, focal lengths or pose out of range or not finite");
     }
     const Eigen::Matrix3d r = c.world_to_camera.linear();
@@ -242,19 +246,20 @@ Status WriteRigCalibration(const std::filesystem::path& path, const RigCalibrati
     const Eigen::Quaterniond q(r);
     const Eigen::Vector3d t = c.world_to_camera.translation();
     const CameraQuality quality = calibration.quality.empty() ? CameraQuality() : calibration.quality[i];
-    cameras.push_back({{"id", c.id},
-                       {"width", k.width},
-                       {"height", k.height},
-                       {"fx", k.fx},
-                       {"fy", k.fy},
-                       {"cx", k.cx},
-                       {"cy", k.cy},
-                       {"distortion", k.distortion},
-                       {"world_to_camera",
-                        {{"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}}, {"translation_mm", {t.x(), t.y(), t.z()}}}},
-                       {"quality",
-                        {{"reprojection_rms_px", OptionalNumber(quality.reprojection_rms_px)},
-                         {"observations", quality.observations}}}});
+    cameras.push_back(
+        {{"id", c.id},
+         {"width", k.width},
+         {"height", k.height},
+         {"fx", k.fx},
+         {"fy", k.fy},
+         {"cx", k.cx},
+         {"cy", k.cy},
+         {"distortion", k.distortion},
+         {"world_to_camera",
+          {{"rotation_wxyz", {q.w(), q.x(), q.y(), q.z()}}, {"translation_mm", {t.x(), t.y(), t.z()}}}},
+         {"quality",
+          {{"reprojection_rms_px", OptionalNumber(quality.reprojection_rms_px)},
+           {"observations", quality.observations}}}});
   }
   nlohmann::ordered_json doc = {
       {"format", "mimic-calibration"},

@@ -82,7 +82,8 @@ Result<IntrinsicsResult> CalibrateIntrinsics(std::string_view camera_id,
       if (id < 0 || size_t(id) >= board_points.size()) {
         return InvalidArgument(where + ": point id " + std::to_string(id) + " is not on the board");
       }
-      if (seen[size_t(id)]) return InvalidArgument(where + ": point id " + std::to_string(id) + " appears twice");
+      if (seen[size_t(id)])
+        return InvalidArgument(where + ": point id " + std::to_string(id) + " appears twice");
       seen[size_t(id)] = true;
       const Eigen::Vector2d& p = d.pixels[k];
       if (!p.allFinite() || p.x() < -0.5 || p.y() < -0.5 || p.x() > width - 0.5 || p.y() > height - 0.5) {
@@ -103,13 +104,14 @@ Result<IntrinsicsResult> CalibrateIntrinsics(std::string_view camera_id,
 
   int flags = 0;
   if (options.fix_k3) flags |= cv::CALIB_FIX_K3;
-  const cv::TermCriteria criteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12);
+  const cv::TermCriteria criteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 50, 1e-10);
   Fit fit;
   constexpr int kRounds = 5;
   for (int round = 0; round < kRounds; ++round) {
     if (int(active.size()) < options.min_views) {
       return FailedPrecondition(name + ": only " + std::to_string(active.size()) + " usable board views of " +
-                                std::to_string(views.size()) + ", at least " + std::to_string(options.min_views) +
+                                std::to_string(views.size()) + ", at least " +
+                                std::to_string(options.min_views) +
                                 " needed (show the whole board at several tilts and distances)");
     }
     std::vector<std::vector<cv::Point3f>> objects;
@@ -137,8 +139,8 @@ Result<IntrinsicsResult> CalibrateIntrinsics(std::string_view camera_id,
     } catch (const cv::Exception& e) {
       return FailedPrecondition(name + ": the board views do not determine the lens (OpenCV: " + e.err + ")");
     }
-    if (!cv::checkRange(fit.camera_matrix) || !cv::checkRange(fit.distortion) || fit.view_rms.size() != active.size() ||
-        !std::isfinite(fit.rms)) {
+    if (!cv::checkRange(fit.camera_matrix) || !cv::checkRange(fit.distortion) ||
+        fit.view_rms.size() != active.size() || !std::isfinite(fit.rms)) {
       return FailedPrecondition(name + ": the board views do not determine the lens (the fit diverged)");
     }
     const double median = Median(fit.view_rms);
@@ -183,8 +185,9 @@ Result<IntrinsicsResult> CalibrateIntrinsics(std::string_view camera_id,
     result.observations += int(object_points[active[a]].size());
   }
   if (result.max_tilt_deg < options.required_tilt_deg) {
-    return FailedPrecondition(name + ": the board is never tilted more than " + Fixed(result.max_tilt_deg, 1) +
-                              " degrees towards the camera (at least " + Fixed(options.required_tilt_deg, 0) +
+    return FailedPrecondition(name + ": the board is never tilted more than " +
+                              Fixed(result.max_tilt_deg, 1) + " degrees towards the camera (at least " +
+                              Fixed(options.required_tilt_deg, 0) +
                               " needed in some views): fronto-parallel views cannot fix the focal length");
   }
   // OpenCV scales the deviations by the residual; a nearly exact fit would hide a weak geometry.
@@ -194,10 +197,11 @@ Result<IntrinsicsResult> CalibrateIntrinsics(std::string_view camera_id,
   result.focal_uncertainty = noise_scale * std::max(sfx / k.fx, sfy / k.fy);
   if (!(k.fx > 0.0 && k.fy > 0.0 && sfx >= 0.0 && sfy >= 0.0) || !std::isfinite(result.focal_uncertainty) ||
       result.focal_uncertainty > options.max_focal_uncertainty) {
-    return FailedPrecondition(name + ": the board views pin the focal length down only to " +
-                              Fixed(100.0 * result.focal_uncertainty, 2) + " % (at most " +
-                              Fixed(100.0 * options.max_focal_uncertainty, 2) +
-                              " % wanted): add views tilted about different axes and nearer the image corners");
+    return FailedPrecondition(
+        name + ": the board views pin the focal length down only to " +
+        Fixed(100.0 * result.focal_uncertainty, 2) + " % (at most " +
+        Fixed(100.0 * options.max_focal_uncertainty, 2) +
+        " % wanted): add views tilted about different axes and nearer the image corners");
   }
   return result;
 }

@@ -54,11 +54,11 @@ struct Line {
 
 // The outer edge of the black ring between two corners, refitted to the image. The pixels from
 // half a bit inside the edge (the ring is one bit wide) to a bit outside it (the white quiet zone),
-// along its middle three quarters (near the corners the other edge bends the profile), are fitted by least squares with a blurred step: grey = mid + half_step *
-// erf(signed distance from the line / (sqrt(2) blur)), over the line's angle and offset, the two
-// grey levels and the blur. Every pixel counts at its own distance, so the fit neither snaps to
-// the pixel grid nor drifts outwards with blur as libapriltag's edge refinement does. False when
-// the fit fails or leaves the band.
+// along its middle three quarters (near the corners the other edge bends the profile), are fitted by least
+// squares with a blurred step: grey = mid + half_step * erf(signed distance from the line / (sqrt(2) blur)),
+// over the line's angle and offset, the two grey levels and the blur. Every pixel counts at its own distance,
+// so the fit neither snaps to the pixel grid nor drifts outwards with blur as libapriltag's edge refinement
+// does. False when the fit fails or leaves the band.
 bool FitEdge(const GreyImageView& image,
              const Eigen::Vector2d& a,
              const Eigen::Vector2d& b,
@@ -77,9 +77,11 @@ bool FitEdge(const GreyImageView& image,
     double grey;
   };
   std::vector<PixelSample> samples;
-  const Eigen::Vector2d lo = a.cwiseMin(b).array() - outside - 1.0, hi = a.cwiseMax(b).array() + outside + 1.0;
+  const Eigen::Vector2d lo = a.cwiseMin(b).array() - outside - 1.0,
+                        hi = a.cwiseMax(b).array() + outside + 1.0;
   const int x0 = std::max(0, int(std::floor(lo.x()))), x1 = std::min(image.width - 1, int(std::ceil(hi.x())));
-  const int y0 = std::max(0, int(std::floor(lo.y()))), y1 = std::min(image.height - 1, int(std::ceil(hi.y())));
+  const int y0 = std::max(0, int(std::floor(lo.y()))),
+            y1 = std::min(image.height - 1, int(std::ceil(hi.y())));
   double darkest = 255.0, brightest = 0.0;
   for (int y = y0; y <= y1; ++y) {
     const uint8_t* row = image.pixels + size_t(y) * size_t(image.stride);
@@ -98,9 +100,11 @@ bool FitEdge(const GreyImageView& image,
   // blur (px). The step model is far from linear for sharp edges, so steps must lower the cost.
   using Vector5 = Eigen::Matrix<double, 5, 1>;
   Vector5 estimate;
-  estimate << std::atan2(normal.y(), normal.x()), 0.0, 0.5 * (brightest + darkest), 0.5 * (brightest - darkest), 1.0;
+  estimate << std::atan2(normal.y(), normal.x()), 0.0, 0.5 * (brightest + darkest),
+      0.5 * (brightest - darkest), 1.0;
   auto evaluate = [&](const Vector5& params, Eigen::Matrix<double, 5, 5>* jtj, Vector5* jtr) {
-    const Eigen::Vector2d n(std::cos(params[0]), std::sin(params[0])), dn(-std::sin(params[0]), std::cos(params[0]));
+    const Eigen::Vector2d n(std::cos(params[0]), std::sin(params[0])),
+        dn(-std::sin(params[0]), std::cos(params[0]));
     const double scale = 1.0 / (std::sqrt(2.0) * params[4]);
     double cost = 0.0;
     if (jtj) {
@@ -206,14 +210,17 @@ Result<GreyImage> ReadGreyImage(const std::filesystem::path& path) {
   image.height = grey.rows;
   image.pixels.resize(size_t(grey.cols) * size_t(grey.rows));
   for (int y = 0; y < grey.rows; ++y) {
-    std::copy(grey.ptr<uint8_t>(y), grey.ptr<uint8_t>(y) + grey.cols, image.pixels.data() + size_t(y) * size_t(grey.cols));
+    std::copy(grey.ptr<uint8_t>(y),
+              grey.ptr<uint8_t>(y) + grey.cols,
+              image.pixels.data() + size_t(y) * size_t(grey.cols));
   }
   return image;
 }
 
 Status TagDetectorOptions::Validate() const {
   if (max_hamming < 0 || max_hamming > 2) {
-    return InvalidArgument("tag detector: max_hamming must lie within 0..2 (the family corrects at most 2 bits)");
+    return InvalidArgument(
+        "tag detector: max_hamming must lie within 0..2 (the family corrects at most 2 bits)");
   }
   if (!(min_decision_margin >= 0.0) || !std::isfinite(min_decision_margin)) {
     return InvalidArgument("tag detector: min_decision_margin must be a non-negative number");
@@ -273,8 +280,9 @@ Result<TagDetector> TagDetector::Create(const BoardOptions& board, const TagDete
 Result<BoardDetection> TagDetector::Detect(const GreyImageView& image, std::string_view source_view) {
   const std::string source(source_view);
   if (!image.pixels || image.width < kMinImageSide || image.height < kMinImageSide) {
-    return InvalidArgument(source + ": " + std::to_string(image.width) + " x " + std::to_string(image.height) +
-                           " pixels is too small to show a tag (" + std::to_string(kMinImageSide) + " per side)");
+    return InvalidArgument(source + ": " + std::to_string(image.width) + " x " +
+                           std::to_string(image.height) + " pixels is too small to show a tag (" +
+                           std::to_string(kMinImageSide) + " per side)");
   }
   if (image.width > kMaxImageSide || image.height > kMaxImageSide) {
     return Unsupported(source + ": " + std::to_string(image.width) + " x " + std::to_string(image.height) +
@@ -312,7 +320,8 @@ Result<BoardDetection> TagDetector::Detect(const GreyImageView& image, std::stri
     // libapriltag's corners wrap counter-clockwise from tag coordinates (-1, +1), which is the
     // bottom-left of the upright printed tag: the board's corner order.
     for (int k = 0; k < 4; ++k) {
-      c.corners[size_t(k)] = Eigen::Vector2d(tag->p[k][0] + kApriltagToOpenCv, tag->p[k][1] + kApriltagToOpenCv);
+      c.corners[size_t(k)] =
+          Eigen::Vector2d(tag->p[k][0] + kApriltagToOpenCv, tag->p[k][1] + kApriltagToOpenCv);
       const Eigen::Vector2d& p = c.corners[size_t(k)];
       inside = inside && p.allFinite() && p.x() >= lo && p.y() >= lo && p.x() <= hi_x && p.y() <= hi_y;
     }
@@ -340,10 +349,12 @@ Result<BoardDetection> TagDetector::Detect(const GreyImageView& image, std::stri
     if (accepted.empty()) {
       return NotFound(source + ": no tags of the board (" + ids + ") found" + Reasons(detection));
     }
-    return NotFound(source + ": only " + std::to_string(accepted.size()) + " usable tags of the board (" + ids +
-                    "), at least " + std::to_string(impl.options.min_tags) + " needed" + Reasons(detection));
+    return NotFound(source + ": only " + std::to_string(accepted.size()) + " usable tags of the board (" +
+                    ids + "), at least " + std::to_string(impl.options.min_tags) + " needed" +
+                    Reasons(detection));
   }
-  std::sort(accepted.begin(), accepted.end(), [](const Candidate& a, const Candidate& b) { return a.id < b.id; });
+  std::sort(
+      accepted.begin(), accepted.end(), [](const Candidate& a, const Candidate& b) { return a.id < b.id; });
 
   if (impl.options.refine_edges) {
     for (Candidate& c : accepted) RefineCorners(image, impl.options.max_refine_shift_px, &c.corners);

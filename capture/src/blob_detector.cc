@@ -45,7 +45,7 @@ int64_t ReflectionMask::masked_pixels() const { return std::count(masked_.begin(
 struct BlobDetector::Scratch {
   std::vector<uint8_t> binary;
   std::vector<std::vector<cv::Point>> contours;
-  cv::Mat labels;
+  cv::Mat own;  // one blob's filled shape in its window
 };
 
 BlobDetector::BlobDetector(const BlobDetectorOptions& options)
@@ -81,12 +81,6 @@ Status BlobDetector::Detect(const CameraImage& image, const ReflectionMask& mask
   cv::Mat binary(h, w, CV_8UC1, scratch_->binary.data());
   scratch_->contours.clear();
   cv::findContours(binary, scratch_->contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
-  // Each blob's filled shape, numbered, so a window reaching over a neighbour leaves it out.
-  scratch_->labels.create(h, w, CV_32SC1);
-  scratch_->labels.setTo(0);
-  for (size_t i = 0; i < scratch_->contours.size(); ++i) {
-    cv::drawContours(scratch_->labels, scratch_->contours, int(i), cv::Scalar(double(i + 1)), cv::FILLED);
-  }
   const double background = options_.background;
   const int margin = options_.edge_margin_px, pad = options_.pad_px;
   for (size_t i = 0; i < scratch_->contours.size(); ++i) {
@@ -95,18 +89,27 @@ Status BlobDetector::Detect(const CameraImage& image, const ReflectionMask& mask
       ++rejected_last_;
       continue;
     }
-    const int label = int(i + 1);
     const int x0 = std::max(0, box.x - pad), x1 = std::min(w - 1, box.x + box.width - 1 + pad);
     const int y0 = std::max(0, box.y - pad), y1 = std::min(h - 1, box.y + box.height - 1 + pad);
+    // The blob's own filled shape in its window, so a neighbour's bright pixels reaching into the
+    // window are left out.
+    cv::Mat& own = scratch_->own;
+    own.create(y1 - y0 + 1, x1 - x0 + 1, CV_8UC1);
+    own.setTo(0);
+    cv::drawContours(own, scratch_->contours, int(i), cv::Scalar(255), cv::FILLED, cv::LINE_8, cv::noArray(), 0,
+                     cv::Point(-x0, -y0));
     double sum = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0;
     int area = 0;
     for (int y = y0; y <= y1; ++y) {
       const uint8_t* row = image.row(y);
-      const int32_t* labels = scratch_->labels.ptr<int32_t>(y);
+      const uint8_t* bright = scratch_->binary.data() + size_t(y) * w;
+      const uint8_t* mine = own.ptr<uint8_t>(y - y0);
       for (int x = x0; x <= x1; ++x) {
-        const int32_t owner = labels[x];
-        if (owner != 0 && owner != label) continue;
-        if (owner == label) ++area;
+        if (mine[x - x0]) {
+          ++area;
+        } else if (bright[x]) {
+          continue;  // another blob's
+        }
         if (!mask.empty() && mask.masked(x, y)) continue;
         const double weight = double(row[x]) - background;
         if (weight <= 0.0) continue;

@@ -763,18 +763,7 @@ Result<std::vector<calib::CameraModel>> StandardCameraRing(int cameras,
     const double z = options.height_mm + (i % 2 ? 0.5 : -0.5) * options.height_step_mm;
     const Eigen::Vector3d centre(
         options.radius_mm * std::cos(azimuth), options.radius_mm * std::sin(azimuth), z);
-    // Camera axes: z towards the cube's centre, x right (level), y down.
-    const Eigen::Vector3d forward = -centre.normalized();
-    const Eigen::Vector3d right = forward.cross(Eigen::Vector3d::UnitZ()).normalized();
-    const Eigen::Vector3d down = forward.cross(right);
-    Eigen::Matrix3d camera_from_world;
-    camera_from_world.row(0) = right;
-    camera_from_world.row(1) = down;
-    camera_from_world.row(2) = forward;
-
-    calib::CameraModel camera;
-    camera.id = "synthetic-" + std::to_string(i);
-    calib::CameraIntrinsics& k = camera.intrinsics;
+    calib::CameraIntrinsics k;
     k.width = width;
     k.height = height;
     // Distinct, mild lenses, as cameras of one model differ from unit to unit.
@@ -787,9 +776,7 @@ Result<std::vector<calib::CameraModel>> StandardCameraRing(int cameras,
                     2e-4 * ((i % 2) ? 1 : -1),
                     -1.5e-4 + 1e-4 * (i % 3),
                     0.0};
-    camera.world_to_camera.linear() = camera_from_world;
-    camera.world_to_camera.translation() = -camera_from_world * centre;
-    ring.push_back(std::move(camera));
+    ring.push_back(calib::LookAt("synthetic-" + std::to_string(i), centre, Eigen::Vector3d::Zero(), k));
   }
   return ring;
 }

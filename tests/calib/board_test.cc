@@ -3,11 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 
@@ -107,7 +107,7 @@ TEST(Board, RenderingPutsTheBlackSquaresWherePixelOfSays) {
   ASSERT_TRUE(half.ok());
   const Eigen::Vector2d edge = half->PixelOf(points[0]);
   const double column = std::floor(edge.x() + 0.5);  // the pixel whose square the edge crosses
-  const double covered = column + 0.5 - edge.x();  // of that pixel's width, right of the edge
+  const double covered = column + 0.5 - edge.x();    // of that pixel's width, right of the edge
   const int value = half->pixels[size_t(std::lround(edge.y() - 3)) * size_t(half->width) + size_t(column)];
   EXPECT_NEAR(value, 255.0 * (1.0 - covered), 1.0);
 }
@@ -207,8 +207,8 @@ TEST(Board, PdfIsOnePageOfTheSheetsSize) {
   EXPECT_EQ(std::stoul(pdf.substr(length_at + 8)), end - stream);
 
   // Drawn as a printer would (rectangles filled at 2 px/pt, each pixel by the share of it they
-  // cover, y up from the page's bottom), the page is the board: every tag found, each corner where
-  // the board frame puts it.
+  // cover, y up from the page's bottom) and seen slightly soft as a camera would, the page is the
+  // board: every tag found, each corner where the board frame puts it.
   constexpr double kPxPerPt = 2.0, kPtPerMm = 72.0 / 25.4;
   const double page_w = board.sheet_width_mm() * kPtPerMm, page_h = board.sheet_height_mm() * kPtPerMm;
   GreyImage page;
@@ -232,6 +232,8 @@ TEST(Board, PdfIsOnePageOfTheSheetsSize) {
     }
   }
   for (double b : black) page.pixels.push_back(uint8_t(std::lround(255.0 * (1.0 - std::min(b, 1.0)))));
+  cv::Mat soft(page.height, page.width, CV_8UC1, page.pixels.data());
+  cv::GaussianBlur(soft, soft, cv::Size(0, 0), 0.7);
   auto detector = TagDetector::Create(board);
   ASSERT_TRUE(detector.ok());
   auto found = detector->Detect(page.view(), "page");
@@ -243,10 +245,10 @@ TEST(Board, PdfIsOnePageOfTheSheetsSize) {
     const Eigen::Vector3d& p = points[size_t(found->point_ids[i])];
     const Eigen::Vector2d expected((p.x() + board.margin_mm) * kPtPerMm * kPxPerPt - 0.5,
                                    (page_h - (p.y() + board.margin_mm) * kPtPerMm) * kPxPerPt - 0.5);
-    EXPECT_LT((found->pixels[i] - expected).norm(), 0.05) << "point " << found->point_ids[i];
+    EXPECT_LT((found->pixels[i] - expected).norm(), 0.08) << "point " << found->point_ids[i];
     mean += (found->pixels[i] - expected) / double(found->point_ids.size());
   }
-  EXPECT_LT(mean.norm(), 0.02);
+  EXPECT_LT(mean.norm(), 0.05);
   std::filesystem::remove(path);
 }
 
@@ -294,11 +296,14 @@ TEST(BoardJson, RoundTripsAndNamesBadFields) {
   std::filesystem::remove(path);
 
   auto error = [](const std::string& text) { return ParseBoardJson(text, "B.json").status().message(); };
-  const std::string fields = R"("family": "tag36h11", "columns": 6, "rows": 6, "tag_size_mm": 30, "spacing": 0.3)";
-  EXPECT_TRUE(ParseBoardJson(R"({"format": "mimic-board", "version": 1, )" + fields + R"(, "first_id": 0})", "B")
-                  .ok());
+  const std::string fields =
+      R"("family": "tag36h11", "columns": 6, "rows": 6, "tag_size_mm": 30, "spacing": 0.3)";
+  EXPECT_TRUE(
+      ParseBoardJson(R"({"format": "mimic-board", "version": 1, )" + fields + R"(, "first_id": 0})", "B")
+          .ok());
   EXPECT_EQ(error(R"({"format": "mimic-board", "version": 1, )" + fields + "}"), "B.json.first_id: missing");
-  EXPECT_EQ(error(R"({"format": "mimic-calibration", "version": 1})"), "B.json.format: must be \"mimic-board\"");
+  EXPECT_EQ(error(R"({"format": "mimic-calibration", "version": 1})"),
+            "B.json.format: must be \"mimic-board\"");
   EXPECT_NE(error(R"({"format": "mimic-board", "version": 2})").find("B.json.version"), std::string::npos);
   EXPECT_NE(error(R"({"format": "mimic-board", "version": 1, )" + fields + R"(, "first_id": 1.5})")
                 .find("B.json.first_id: must be an integer"),
@@ -310,7 +315,8 @@ TEST(BoardJson, RoundTripsAndNamesBadFields) {
             std::string::npos);
   EXPECT_NE(error("{\"format\": ").find("B.json: not valid JSON"), std::string::npos);
   EXPECT_EQ(error("[1]"), "B.json: must be a JSON object");
-  EXPECT_NE(ReadBoardJson(TempPath("missing.json")).status().message().find("missing.json"), std::string::npos);
+  EXPECT_NE(ReadBoardJson(TempPath("missing.json")).status().message().find("missing.json"),
+            std::string::npos);
 }
 
 TEST(BoardJson, TheCommittedExampleIsTheDefaultBoard) {

@@ -26,7 +26,7 @@ struct ViewSetup {
 };
 
 struct SyntheticView {
-  cv::Mat image;                      // CV_8UC1, width x height
+  cv::Mat image;                       // CV_8UC1, width x height
   std::vector<Eigen::Vector2d> truth;  // per board point id, OpenCV convention
   GreyImageView view() const { return {image.data, image.cols, image.rows, int(image.step)}; }
 };
@@ -59,7 +59,8 @@ inline Eigen::Isometry3d BoardPose(const BoardOptions& board,
 // board appears in the camera. The blur is applied before sampling, as optics do (blurring the
 // sampled image instead would keep the sampling's aliasing of the edges), at the scale of the
 // board's centre.
-inline SyntheticView WarpBoard(const BoardImage& rendered, const Eigen::Isometry3d& board_to_camera,
+inline SyntheticView WarpBoard(const BoardImage& rendered,
+                               const Eigen::Isometry3d& board_to_camera,
                                const ViewSetup& setup) {
   const BoardOptions& b = rendered.board;
   const double ppm = rendered.pixels_per_mm;
@@ -71,8 +72,8 @@ inline SyntheticView WarpBoard(const BoardImage& rendered, const Eigen::Isometry
   plane.col(2) = board_to_camera.translation();
   // Rendered pixel (OpenCV convention) -> board mm, the inverse of BoardImage::PixelOf.
   Eigen::Matrix3d from_pixel;
-  from_pixel << 1.0 / ppm, 0, 0.5 / ppm - b.margin_mm, 0, -1.0 / ppm, b.grid_height_mm() + b.margin_mm - 0.5 / ppm,
-      0, 0, 1;
+  from_pixel << 1.0 / ppm, 0, 0.5 / ppm - b.margin_mm, 0, -1.0 / ppm,
+      b.grid_height_mm() + b.margin_mm - 0.5 / ppm, 0, 0, 1;
   const Eigen::Matrix3d h = k * plane * from_pixel;
 
   // How much finer the rendering is than the view, at the board's centre.

@@ -103,9 +103,8 @@ TEST(CalibrationFile, ReadsTheCommittedExample) {
   const Eigen::Vector3d centre = rig->cameras[1].Center();
   EXPECT_TRUE(rig->cameras[1].world_to_camera.linear().isApprox(
       Eigen::AngleAxisd(-M_PI / 3.0, Eigen::Vector3d::UnitY()).toRotationMatrix(), 1e-12));
-  EXPECT_TRUE(centre.isApprox(-(rig->cameras[1].world_to_camera.linear().transpose() *
-                                Eigen::Vector3d(612.0, 0.0, 353.3)),
-                              1e-12));
+  EXPECT_TRUE(centre.isApprox(
+      -(rig->cameras[1].world_to_camera.linear().transpose() * Eigen::Vector3d(612.0, 0.0, 353.3)), 1e-12));
   EXPECT_EQ(rig->quality[0].observations, 4032);
   EXPECT_EQ(rig->quality[1].reprojection_rms_px, -1.0);
   EXPECT_EQ(rig->wand_frames, 812);
@@ -149,21 +148,39 @@ TEST(CalibrationFile, BadFilesNameTheField) {
     std::string message;
   };
   const Case cases[] = {
-      {"/format", "mimic-markerset", false, "rig.json.format: must be \"mimic-calibration\" (is this a calibration file?)"},
-      {"/format", nullptr, true, "rig.json.format: must be \"mimic-calibration\" (is this a calibration file?)"},
+      {"/format",
+       "mimic-markerset",
+       false,
+       "rig.json.format: must be \"mimic-calibration\" (is this a calibration file?)"},
+      {"/format",
+       nullptr,
+       true,
+       "rig.json.format: must be \"mimic-calibration\" (is this a calibration file?)"},
       {"/version", 2, false, "rig.json.version: 2 is not a version this mimic reads (1)"},
       {"/cameras", nlohmann::json::array(), false, "rig.json.cameras: must be a non-empty array"},
       {"/cameras/1/fx", nullptr, true, "rig.json.cameras[1].fx: missing"},
       {"/cameras/1/fx", -3.0, false, "rig.json.cameras[1].fx: must be a positive number"},
       {"/cameras/0/width", 0, false, "rig.json.cameras[0].width: must be an integer within 1..65535"},
       {"/cameras/0/id", "", false, "rig.json.cameras[0].id: must be a non-empty string"},
-      {"/cameras/1/id", "usb-046d_0825_A1B2C3", false, "rig.json.cameras[1].id: \"usb-046d_0825_A1B2C3\" appears twice"},
-      {"/cameras/0/distortion", {1, 2, 3}, false, "rig.json.cameras[0].distortion: must be an array of 5 numbers"},
-      {"/cameras/0/world_to_camera/rotation_wxyz", {1, 0, 0, 0.5}, false,
+      {"/cameras/1/id",
+       "usb-046d_0825_A1B2C3",
+       false,
+       "rig.json.cameras[1].id: \"usb-046d_0825_A1B2C3\" appears twice"},
+      {"/cameras/0/distortion",
+       {1, 2, 3},
+       false,
+       "rig.json.cameras[0].distortion: must be an array of 5 numbers"},
+      {"/cameras/0/world_to_camera/rotation_wxyz",
+       {1, 0, 0, 0.5},
+       false,
        "rig.json.cameras[0].world_to_camera.rotation_wxyz: must be a unit quaternion (norm 1.118034)"},
-      {"/cameras/1/world_to_camera/translation_mm", nullptr, true,
+      {"/cameras/1/world_to_camera/translation_mm",
+       nullptr,
+       true,
        "rig.json.cameras[1].world_to_camera.translation_mm: missing"},
-      {"/cameras/0/quality/reprojection_rms_px", -0.5, false,
+      {"/cameras/0/quality/reprojection_rms_px",
+       -0.5,
+       false,
        "rig.json.cameras[0].quality.reprojection_rms_px: must be non-negative (or null: unknown)"},
       {"/wand/length_mm", "500", false, "rig.json.wand.length_mm: must be a finite number"},
       {"/board/tag_size_mm", nullptr, true, "rig.json.board.tag_size_mm: missing"},
@@ -180,10 +197,13 @@ TEST(CalibrationFile, BadFilesNameTheField) {
     ASSERT_FALSE(read.ok()) << c.pointer;
     EXPECT_EQ(read.status().message(), c.message) << c.pointer;
   }
-  EXPECT_NE(ParseRigCalibration("{\"format\":", "rig.json").status().message().find("rig.json: not valid JSON"),
-            std::string::npos);
+  EXPECT_NE(
+      ParseRigCalibration("{\"format\":", "rig.json").status().message().find("rig.json: not valid JSON"),
+      std::string::npos);
   EXPECT_EQ(ParseRigCalibration("[]", "rig.json").status().message(), "rig.json: must be a JSON object");
-  EXPECT_EQ(ParseRigCalibration("{\"format\": \"mimic-calibration\", \"version\": 1.5}", "r.json").status().message(),
+  EXPECT_EQ(ParseRigCalibration("{\"format\": \"mimic-calibration\", \"version\": 1.5}", "r.json")
+                .status()
+                .message(),
             "r.json.version: must be an integer");
   const auto missing = ReadRigCalibration(TempPath("absent.json"));
   EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
@@ -197,8 +217,9 @@ TEST(CalibrationFile, WritingRefusesWhatWouldNotReadBack) {
   EXPECT_NE(WriteRigCalibration(path, rig).message().find("appears twice"), std::string::npos);
   rig = TwoCameras();
   rig.cameras[1].world_to_camera.linear() *= 2.0;
-  EXPECT_NE(WriteRigCalibration(path, rig).message().find("camera \"platform-xhci-usb-0:1.2\": world_to_camera"),
-            std::string::npos);
+  EXPECT_NE(
+      WriteRigCalibration(path, rig).message().find("camera \"platform-xhci-usb-0:1.2\": world_to_camera"),
+      std::string::npos);
   rig = TwoCameras();
   rig.cameras[0].intrinsics.fx = std::nan("");
   EXPECT_FALSE(WriteRigCalibration(path, rig).ok());

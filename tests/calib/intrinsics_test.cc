@@ -119,12 +119,19 @@ TEST(Intrinsics, FromRenderedBoardImages) {
   struct Pose {
     double distance, tilt_x, tilt_y, roll;
   };
-  const Pose poses[] = {{450, 35, 0, 0},  {480, -30, 15, 20},  {520, 0, 40, -15}, {500, 20, -35, 90},
-                        {430, -25, -25, 0}, {550, 40, 20, -60}, {470, 10, 30, 180}, {500, -35, -10, 30}};
+  const Pose poses[] = {{450, 35, 0, 0},
+                        {480, -30, 15, 20},
+                        {520, 0, 40, -15},
+                        {500, 20, -35, 90},
+                        {430, -25, -25, 0},
+                        {550, 40, 20, -60},
+                        {470, 10, 30, 180},
+                        {500, -35, -10, 30}};
   std::vector<BoardDetection> views;
   for (const Pose& p : poses) {
     setup.seed = unsigned(views.size() + 1);
-    const auto view = board_views::WarpBoard(*rendered, BoardPose(board, p.distance, p.tilt_x, p.tilt_y, p.roll), setup);
+    const auto view =
+        board_views::WarpBoard(*rendered, BoardPose(board, p.distance, p.tilt_x, p.tilt_y, p.roll), setup);
     auto d = detector->Detect(view.view(), "view");
     ASSERT_TRUE(d.ok()) << d.status().ToString();
     views.push_back(std::move(*d));
@@ -171,13 +178,15 @@ TEST(Intrinsics, FrontoParallelViewsAreDegenerate) {
   std::mt19937 rng(3);
   std::vector<BoardDetection> views;
   for (int v = 0; v < 10; ++v) {
-    const Eigen::Isometry3d pose = BoardPose(board, 450.0 + 20.0 * v, 0.0, 0.0, 10.0 * v, -30.0 + 6.0 * v, 0.0);
+    const Eigen::Isometry3d pose =
+        BoardPose(board, 450.0 + 20.0 * v, 0.0, 0.0, 10.0 * v, -30.0 + 6.0 * v, 0.0);
     views.push_back(Observe(truth, board, pose, 0.2, &rng));
   }
   auto result = CalibrateIntrinsics("cam2", 640, 480, board, views);
   ASSERT_FALSE(result.ok());
   EXPECT_EQ(result.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(result.status().message().find("camera \"cam2\""), std::string::npos) << result.status().message();
+  EXPECT_NE(result.status().message().find("camera \"cam2\""), std::string::npos)
+      << result.status().message();
   EXPECT_NE(result.status().message().find("tilted"), std::string::npos) << result.status().message();
 }
 

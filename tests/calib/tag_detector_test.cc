@@ -89,8 +89,8 @@ TEST(TagDetector, FindsEveryCornerAtSeveralPoses) {
   for (const Pose& p : poses) {
     ViewSetup setup;
     setup.seed = unsigned(++seed);
-    const SyntheticView view =
-        WarpBoard(Rendered(), BoardPose(BoardOptions(), p.distance, p.tilt_x, p.tilt_y, p.roll, p.dx, p.dy), setup);
+    const SyntheticView view = WarpBoard(
+        Rendered(), BoardPose(BoardOptions(), p.distance, p.tilt_x, p.tilt_y, p.roll, p.dx, p.dy), setup);
     auto d = detector.Detect(view.view(), "pose");
     ASSERT_TRUE(d.ok()) << "pose " << seed << ": " << d.status().ToString();
     EXPECT_EQ(d->tag_ids.size(), 36u) << "pose " << seed;
@@ -117,7 +117,8 @@ TEST(TagDetector, EdgeRefinementBeatsLibapriltagsCorners) {
       ViewSetup setup;
       setup.blur_sigma_px = blur;
       setup.seed = unsigned(++seed);
-      const SyntheticView view = WarpBoard(Rendered(), BoardPose(BoardOptions(), distance, 35.0, 10.0, 20.0), setup);
+      const SyntheticView view =
+          WarpBoard(Rendered(), BoardPose(BoardOptions(), distance, 35.0, 10.0, 20.0), setup);
       auto a = raw.Detect(view.view(), "raw");
       auto b = refined.Detect(view.view(), "refined");
       ASSERT_TRUE(a.ok() && b.ok());
@@ -143,17 +144,20 @@ TEST(TagDetector, TagsOfAnotherBoardAreNotUsed) {
   BoardOptions other;
   other.first_id = 100;
   TagDetector detector = MakeDetector(other);
-  const SyntheticView view = WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 10.0, 0.0, 0.0), ViewSetup());
+  const SyntheticView view =
+      WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 10.0, 0.0, 0.0), ViewSetup());
   auto d = detector.Detect(view.view(), "view.png");
   ASSERT_FALSE(d.ok());
-  EXPECT_NE(d.status().message().find("no tags of the board (tag36h11 100..135) found (dropped: 36 not on the board)"),
+  EXPECT_NE(d.status().message().find(
+                "no tags of the board (tag36h11 100..135) found (dropped: 36 not on the board)"),
             std::string::npos)
       << d.status().message();
 }
 
 TEST(TagDetector, TooFewTagsRejectTheView) {
   // Only the left column of tags in the image: 6 tags; asking for 8 rejects the view.
-  const SyntheticView view = WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 0.0, 0.0, 0.0), ViewSetup());
+  const SyntheticView view =
+      WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 0.0, 0.0, 0.0), ViewSetup());
   const int cut = int(view.truth[size_t(BoardOptions().PointId(1, 0))].x()) - 8;
   cv::Mat left = view.image.clone();
   left(cv::Rect(cut, 0, left.cols - cut, left.rows)).setTo(cv::Scalar(255));
@@ -191,7 +195,8 @@ TEST(TagDetector, DuplicateIdsAreDropped) {
 }
 
 TEST(TagDetector, TagsAtTheImageBorderAreDropped) {
-  const SyntheticView view = WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 0.0, 0.0, 0.0), ViewSetup());
+  const SyntheticView view =
+      WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 0.0, 0.0, 0.0), ViewSetup());
   // Crop so the left column's corners sit 10 px from the left edge, inside a 20 px border.
   const int left = int(std::lround(view.truth[0].x())) - 10;
   const cv::Mat cropped = view.image(cv::Rect(left, 0, view.image.cols - left, view.image.rows)).clone();
@@ -206,13 +211,15 @@ TEST(TagDetector, TagsAtTheImageBorderAreDropped) {
 }
 
 TEST(TagDetector, LowDecisionMarginsAreDropped) {
-  const SyntheticView view = WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 20.0, 0.0, 0.0), ViewSetup());
+  const SyntheticView view =
+      WarpBoard(Rendered(), BoardPose(BoardOptions(), 500.0, 20.0, 0.0, 0.0), ViewSetup());
   TagDetectorOptions options;
   options.min_decision_margin = 1000.0;  // above anything libapriltag reports for 8-bit images
   TagDetector detector = MakeDetector(BoardOptions(), options);
   auto d = detector.Detect(view.view(), "view.png");
   ASSERT_FALSE(d.ok());
-  EXPECT_NE(d.status().message().find("36 with a low decision margin"), std::string::npos) << d.status().message();
+  EXPECT_NE(d.status().message().find("36 with a low decision margin"), std::string::npos)
+      << d.status().message();
 }
 
 // Noise, stripes, tiny and odd-strided images: errors, never a crash or an abort inside libapriltag.
@@ -232,13 +239,16 @@ TEST(TagDetector, GarbageImagesFailCleanly) {
   // libapriltag 3.3 crashes on images under 3 rows; nothing under 16 px can show a tag.
   const std::vector<uint8_t> pixels(64 * 64, 0);
   for (const auto& [w, h] : {std::pair{1, 1}, {64, 1}, {64, 2}, {2, 64}, {15, 64}, {64, 15}}) {
-    EXPECT_EQ(detector.Detect({pixels.data(), w, h, 64}, "tiny").status().code(), StatusCode::kInvalidArgument)
+    EXPECT_EQ(detector.Detect({pixels.data(), w, h, 64}, "tiny").status().code(),
+              StatusCode::kInvalidArgument)
         << w << " x " << h;
   }
   EXPECT_EQ(detector.Detect({pixels.data(), 16, 16, 64}, "small").status().code(), StatusCode::kNotFound);
-  EXPECT_EQ(detector.Detect({pixels.data(), 64, 64, 32}, "strided").status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(detector.Detect({pixels.data(), 64, 64, 32}, "strided").status().code(),
+            StatusCode::kInvalidArgument);
   EXPECT_EQ(detector.Detect({nullptr, 64, 64, 64}, "null").status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(detector.Detect({pixels.data(), 40000, 16, 40000}, "wide").status().code(), StatusCode::kUnsupported);
+  EXPECT_EQ(detector.Detect({pixels.data(), 40000, 16, 40000}, "wide").status().code(),
+            StatusCode::kUnsupported);
 }
 
 TEST(TagDetector, OptionsAreValidated) {

@@ -2,6 +2,8 @@
 // text must parse or fail with a message naming the source; what parses must hold what the formats
 // promise (unique non-empty camera ids, image sizes and focal lengths in range, finite numbers,
 // rotations, one quality entry per camera, a valid board), and must write and read back the same.
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -9,7 +11,6 @@
 #include <iostream>
 #include <set>
 #include <string_view>
-#include <unistd.h>
 
 #include "mimic/calib/board.h"
 #include "mimic/calib/calibration.h"
@@ -35,7 +36,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   auto rig = mimic::calib::ParseRigCalibration(text, "fuzz-calibration.json");
   if (rig.ok()) {
-    Check(!rig->cameras.empty() && rig->quality.size() == rig->cameras.size(), "one quality entry per camera");
+    Check(!rig->cameras.empty() && rig->quality.size() == rig->cameras.size(),
+          "one quality entry per camera");
     std::set<std::string> ids;
     for (const auto& c : rig->cameras) {
       Check(!c.id.empty() && ids.insert(c.id).second, "unique non-empty camera ids");
@@ -44,7 +46,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       Check(std::isfinite(k.fx) && std::isfinite(k.fy) && std::isfinite(k.cx) && std::isfinite(k.cy),
             "finite intrinsics");
       const Eigen::Matrix3d r = c.world_to_camera.linear();
-      Check((r.transpose() * r).isIdentity(1e-9) && c.world_to_camera.translation().allFinite(), "a rotation");
+      Check((r.transpose() * r).isIdentity(1e-9) && c.world_to_camera.translation().allFinite(),
+            "a rotation");
     }
     if (rig->board) Check(rig->board->Validate().ok(), "a valid board");
     // What was read writes and reads back the same.

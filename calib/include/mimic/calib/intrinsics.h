@@ -37,17 +37,17 @@ struct IntrinsicsOptions {
 
 struct IntrinsicsView {
   bool used = false;
-  std::string why_not;  // for a view not used: too few points, or its RMS against the median
+  std::string why_not;   // for a view not used: too few points, or its RMS against the median
   double rms_px = -1.0;  // reprojection RMS with the final intrinsics (used views) or when dropped
   Eigen::Isometry3d board_to_camera = Eigen::Isometry3d::Identity();  // mm; valid when used
 };
 
 struct IntrinsicsResult {
   CameraIntrinsics intrinsics;
-  double rms_px = 0.0;  // over every point of the used views
+  double rms_px = 0.0;   // over every point of the used views
   int observations = 0;  // points in the used views
   double max_tilt_deg = 0.0;
-  double focal_uncertainty = 0.0;  // relative standard deviation of fx, fy (the larger)
+  double focal_uncertainty = 0.0;     // relative standard deviation of fx, fy (the larger)
   std::vector<IntrinsicsView> views;  // one per input view, same order
 };
 
