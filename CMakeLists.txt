@@ -14,7 +14,6 @@ set(MIMIC_SANITIZE "" CACHE STRING "Sanitizers: empty, 'address,undefined' or 't
 option(MIMIC_BUILD_TESTS "Build the unit and integration tests" ON)
 option(MIMIC_BUILD_BENCHMARKS "Build the Google Benchmark targets in bench/" ON)
 option(MIMIC_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
-option(MIMIC_TEST_PER_BINARY "One ctest test per test binary instead of one per test" OFF)
 # Where the GPL-licensed sample files live; tests that need them skip when it is absent.
 set(MIMIC_SHARED_C3D_DIR "${PROJECT_SOURCE_DIR}/../shared/data/c3d" CACHE PATH
     "Folder with the externally held C3D samples and their reference dumps")

@@ -24,7 +24,8 @@ SyntheticRigOptions FaceRig() {
   o.image.noise_sigma_dn = 2.0;
   o.markers = [](int64_t time_ns, std::vector<Eigen::Vector3d>* out) {
     const double t = double(time_ns) * 1e-9;
-    const Eigen::Matrix3d turn = Eigen::AngleAxisd(0.3 * std::sin(2.0 * t), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    const Eigen::Matrix3d turn =
+        Eigen::AngleAxisd(0.3 * std::sin(2.0 * t), Eigen::Vector3d::UnitZ()).toRotationMatrix();
     out->clear();
     for (int row = 0; row < 11 && out->size() < 106; ++row) {
       for (int col = 0; col < 10 && out->size() < 106; ++col) {

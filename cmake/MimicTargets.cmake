@@ -45,8 +45,6 @@ endfunction()
 # mimic_add_test(<name> SOURCES ... DEPS ... [ONE_PROCESS]): one GoogleTest executable per module.
 # Each test runs as its own ctest test, unless ONE_PROCESS: then the binary runs once, for suites
 # whose tests share expensive fixtures built once per process (simulated takes).
-# MIMIC_TEST_PER_BINARY runs every binary once: the sanitizer builds, where each process start and
-# each fixture built again costs several times more than in a plain build.
 function(mimic_add_test name)
   cmake_parse_arguments(ARG "ONE_PROCESS" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -58,7 +56,7 @@ function(mimic_add_test name)
     MIMIC_TEST_DATA_DEFAULT="${PROJECT_SOURCE_DIR}/tests/data"
     MIMIC_SHARED_C3D_DIR_DEFAULT="${MIMIC_SHARED_C3D_DIR}"
     MIMIC_SHARED_FACE_DIR_DEFAULT="${MIMIC_SHARED_FACE_DIR}")
-  if(ARG_ONE_PROCESS OR MIMIC_TEST_PER_BINARY)
+  if(ARG_ONE_PROCESS)
     add_test(NAME ${name} COMMAND ${name})
   else()
     gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)

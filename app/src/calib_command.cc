@@ -217,8 +217,8 @@ void PrintFit(const std::string& id, const calib::CameraFit& fit) {
 
 void PrintSolve(const char* what, const calib::SolveReport& r) {
   std::cout << what << ": RMS " << Fixed(r.rms_px, 3) << " px over " << r.observations << " points, "
-            << r.rejected << " rejected; " << r.rounds << " rounds, " << r.iterations << " iterations, "
-            << Fixed(r.seconds, 2) << " s"
+            << r.rejected << " rejected; " << r.rounds << (r.rounds == 1 ? " round, " : " rounds, ")
+            << r.iterations << " iterations, " << Fixed(r.seconds, 2) << " s"
             << (r.converged ? "" : " (the last round stopped at its iteration limit)") << "\n";
 }
 
@@ -498,8 +498,9 @@ Status AddMarkerSightings(const std::vector<std::string>& items,
   return Status::Ok();
 }
 
-// The board lying on the floor, from its images: its pose from the camera that saw most of it (the
-// others are printed as a check of the calibration's consistency), then the floor frame.
+// The board lying on the floor, from its images: located by all the cameras that see it together
+// (the rig held as calibrated), then the floor frame. Each camera's own pose of the board is printed
+// against the joint one, a check of the calibration's consistency.
 Result<Eigen::Isometry3d> FloorFromBoardImages(const calib::RigCalibration& rig,
                                                const std::string& calibration_path,
                                                const std::string& board_path,
@@ -520,7 +521,11 @@ Result<Eigen::Isometry3d> FloorFromBoardImages(const calib::RigCalibration& rig,
     auto image = calib::ReadGreyImage(split->second);
     if (!image.ok()) return image.status();
     auto detection = detector->Detect(image->view(), split->second);
-    if (!detection.ok()) return detection.status();
+    if (!detection.ok()) {
+      if (detection.status().code() != StatusCode::kNotFound) return detection.status();
+      std::cout << "skipped " << detection.status().message() << "\n";
+      continue;
+    }
     calib::TargetView view;
     view.camera = int(match->front());
     for (size_t i = 0; i < detection->point_ids.size(); ++i) {
@@ -529,6 +534,7 @@ Result<Eigen::Isometry3d> FloorFromBoardImages(const calib::RigCalibration& rig,
     }
     views.push_back(std::move(view));
   }
+  if (views.empty()) return NotFound("--board-image: no image shows the board");
   auto poses = calib::EstimateTargetPoses(rig.cameras, views);
   if (!poses.ok()) return poses.status();
   size_t best = 0;
@@ -538,17 +544,22 @@ Result<Eigen::Isometry3d> FloorFromBoardImages(const calib::RigCalibration& rig,
   auto world_from_board = [&](const calib::TargetPose& p) {
     return Eigen::Isometry3d(rig.cameras[size_t(p.camera)].world_to_camera.inverse() * p.target_to_camera);
   };
-  const Eigen::Isometry3d chosen = world_from_board((*poses)[best]);
+  calib::BundleAdjustmentOptions options;
+  options.intrinsics = calib::IntrinsicsRefinement::None();
+  options.refine_poses = false;
+  auto located = calib::BundleAdjust(rig.cameras, views, {{0, world_from_board((*poses)[best])}}, options);
+  if (!located.ok()) return located.status();
+  const Eigen::Isometry3d joint = located->target_to_world.at(0);
   for (const auto& p : *poses) {
-    const Eigen::Isometry3d other = world_from_board(p);
+    const Eigen::Isometry3d own = world_from_board(p);
     const double degrees =
-        Eigen::AngleAxisd(other.linear().transpose() * chosen.linear()).angle() * 180.0 / std::numbers::pi;
-    std::cout << "  board from " << rig.cameras[size_t(p.camera)].id << ": " << p.points << " corners, RMS "
-              << Fixed(p.rms_px, 3) << " px; "
-              << Fixed((other.translation() - chosen.translation()).norm(), 2) << " mm and "
-              << Fixed(degrees, 3) << " degrees from the pose used\n";
+        Eigen::AngleAxisd(own.linear().transpose() * joint.linear()).angle() * 180.0 / std::numbers::pi;
+    std::cout << "  board seen by " << rig.cameras[size_t(p.camera)].id << ": " << p.points
+              << " corners, RMS " << Fixed(located->report.cameras[size_t(p.camera)].rms_px, 3)
+              << " px; its own pose " << Fixed((own.translation() - joint.translation()).norm(), 2)
+              << " mm and " << Fixed(degrees, 3) << " degrees from the joint one\n";
   }
-  return calib::FloorFromTarget(chosen, rig.cameras, thickness_mm);
+  return calib::FloorFromTarget(joint, rig.cameras, thickness_mm);
 }
 
 void AddFloorCommand(CLI::App& calib, int* exit_code) {

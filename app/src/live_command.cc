@@ -453,7 +453,8 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
                   "mimic's own cameras instead of NatNet: the calibration file (mimic calib) naming them");
   cmd->add_option("--camera-format", args.camera_format, "GREY, YUYV or MJPG (default: the best offered)");
   cmd->add_option("--camera-fps", args.camera_fps, "Frame rate asked of the cameras")->capture_default_str();
-  cmd->add_option("--exposure-us", args.exposure_us, "Manual exposure in microseconds (-1: the camera's own)");
+  cmd->add_option(
+      "--exposure-us", args.exposure_us, "Manual exposure in microseconds (-1: the camera's own)");
   cmd->add_option("--gain", args.gain, "Manual gain in the camera's units (-1: the camera's own)");
   cmd->add_option("--mask-seconds",
                   args.mask_seconds,

@@ -141,7 +141,10 @@ struct LivePipeline::Impl {
   // Counts the frame's place in the sequence; false for a frame the face must not go back to.
   bool Sequence(int64_t frame_number, FrameSequence* sequence, LiveCounters* counters);
   void QueueForProcessing(const StreamFrame& frame, LiveCounters* counters);
-  void UpdateRates(const LiveCounters& counters, int64_t now_ns, int64_t* second_start, int64_t* frames_at_second,
+  void UpdateRates(const LiveCounters& counters,
+                   int64_t now_ns,
+                   int64_t* second_start,
+                   int64_t* frames_at_second,
                    int64_t* datagrams_at_second);
   void PublishClientStatus(const LiveCounters& counters, int64_t now_ns);
   void Process(LiveCounters* counters);
@@ -240,7 +243,8 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
     SessionRecorderOptions recorder_options;
     recorder_options.natnet_version = m.client ? m.client->version() : kCameraRecordVersion;
     recorder_options.version_forced = m.client ? o.natnet.version.has_value() : true;
-    recorder_options.source = m.client ? o.natnet.server.ToString() : "mimic cameras: " + o.cameras->Describe();
+    recorder_options.source =
+        m.client ? o.natnet.server.ToString() : "mimic cameras: " + o.cameras->Describe();
     auto recorder =
         SessionRecorder::Create(o.record_dir,
                                 o.marker_template ? o.marker_template->Labels() : std::vector<std::string>{},
@@ -747,16 +751,18 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
     for (size_t i = 0; i < h.source.cameras.size() && i < infos.size(); ++i) {
       const capture::CameraSourceHealth::Camera& camera = h.source.cameras[i];
       lines.emplace_back("camera " + infos[i].id,
-                         (camera.streaming ? "" : "NOT STREAMING, ") + std::to_string(camera.frames) + " frames, " +
-                             std::to_string(camera.dropped) + " dropped, " + std::to_string(camera.reconnects) +
-                             " reconnects, " + std::to_string(i < h.blobs.size() ? h.blobs[i] : 0) + " blobs");
+                         (camera.streaming ? "" : "NOT STREAMING, ") + std::to_string(camera.frames) +
+                             " frames, " + std::to_string(camera.dropped) + " dropped, " +
+                             std::to_string(camera.reconnects) + " reconnects, " +
+                             std::to_string(i < h.blobs.size() ? h.blobs[i] : 0) + " blobs");
     }
     lines.emplace_back("triangulation",
-                       std::to_string(h.triangulation.points) + " points (" + std::to_string(h.triangulation.new_points) +
-                           " new), " + Fixed(h.triangulation.mean_residual_px, 2) + " px mean residual, " +
+                       std::to_string(h.triangulation.points) + " points (" +
+                           std::to_string(h.triangulation.new_points) + " new), " +
+                           Fixed(h.triangulation.mean_residual_px, 2) + " px mean residual, " +
                            std::to_string(h.triangulation.rejected_pairs) + " ghost pairs rejected, " +
-                           Fixed(h.process_ms, 2) + " ms per set, " + std::to_string(h.source.incomplete_sets) +
-                           " incomplete sets");
+                           Fixed(h.process_ms, 2) + " ms per set, " +
+                           std::to_string(h.source.incomplete_sets) + " incomplete sets");
   } else {
     lines.emplace_back("source", m.options.natnet.server.ToString());
     std::lock_guard lock(m.text_mutex);
@@ -810,7 +816,8 @@ std::string LivePipeline::ToJson() const {
                           {"max_ms", s.max_ms}};
   };
   nlohmann::json j = {
-      {"source", impl_->options.cameras ? impl_->options.cameras->Describe() : impl_->options.natnet.server.ToString()},
+      {"source",
+       impl_->options.cameras ? impl_->options.cameras->Describe() : impl_->options.natnet.server.ToString()},
       {"bitstream",
        [&] {
          std::lock_guard lock(impl_->text_mutex);

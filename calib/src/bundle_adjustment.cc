@@ -55,7 +55,8 @@ Result<BundleAdjustmentResult> BundleAdjust(std::span<const CameraModel> cameras
     for (size_t i = 0; i < v.pixels.size(); ++i) {
       if (!v.pixels[i].allFinite() || !v.target_mm[i].allFinite()) {
         return InvalidArgument("bundle adjustment: target view " + std::to_string(v.view) + " of " +
-                               CameraName(cameras, v.camera) + ": point " + std::to_string(i) + " is not finite");
+                               CameraName(cameras, v.camera) + ": point " + std::to_string(i) +
+                               " is not finite");
       }
     }
     if (!target_to_world.count(v.view)) {
@@ -64,8 +65,10 @@ Result<BundleAdjustmentResult> BundleAdjust(std::span<const CameraModel> cameras
     }
     ++views_per_camera[size_t(v.camera)];
   }
+  // A camera with something to refine must see the target.
+  auto is_free = [&](int c) { return options.intrinsics.any() || (options.refine_poses && c != 0); };
   for (int c = 0; c < n; ++c) {
-    if (views_per_camera[size_t(c)] == 0) {
+    if (is_free(c) && views_per_camera[size_t(c)] == 0) {
       return FailedPrecondition("bundle adjustment: " + CameraName(cameras, c) + " has no target view");
     }
   }
@@ -88,7 +91,7 @@ Result<BundleAdjustmentResult> BundleAdjust(std::span<const CameraModel> cameras
                                              : solver.Own(std::make_unique<ceres::SubsetManifold>(9, held));
   for (int c = 0; c < n; ++c) {
     // Camera 0's pose is the gauge: it defines the world frame.
-    solver.AddBlock(camera_poses[size_t(c)].data(), pose_manifold, c == 0, false);
+    solver.AddBlock(camera_poses[size_t(c)].data(), pose_manifold, c == 0 || !options.refine_poses, false);
     solver.AddBlock(intrinsics[size_t(c)].data(), intrinsics_manifold, !options.intrinsics.any(), false);
   }
   for (auto& [view, block] : view_poses) solver.AddBlock(block.data(), pose_manifold, false, true);
@@ -106,7 +109,7 @@ Result<BundleAdjustmentResult> BundleAdjust(std::span<const CameraModel> cameras
   BundleAdjustmentResult result;
   MIMIC_RETURN_IF_ERROR(solver.Solve(options.schedule, "bundle adjustment", &result.report));
   for (int c = 0; c < n; ++c) {
-    if (result.report.cameras[size_t(c)].observations == 0) {
+    if (is_free(c) && result.report.cameras[size_t(c)].observations == 0) {
       return FailedPrecondition("bundle adjustment: every target point of " + CameraName(cameras, c) +
                                 " was rejected as an outlier");
     }

@@ -29,6 +29,18 @@ struct Fit {
   cv::Mat std_intrinsics;
 };
 
+// The largest angle between the board's normal and the optical axis over the fitted views (deg).
+double MaxTiltDeg(const std::vector<cv::Mat>& rvecs) {
+  double tilt = 0.0;
+  for (const cv::Mat& rvec : rvecs) {
+    cv::Mat rotation;
+    cv::Rodrigues(rvec, rotation);
+    const double cos_tilt = std::min(1.0, std::abs(rotation.at<double>(2, 2)));
+    tilt = std::max(tilt, std::acos(cos_tilt) * 180.0 / M_PI);
+  }
+  return tilt;
+}
+
 }  // namespace
 
 Status IntrinsicsOptions::Validate() const {
@@ -143,6 +155,13 @@ Result<IntrinsicsResult> CalibrateIntrinsics(std::string_view camera_id,
         fit.view_rms.size() != active.size() || !std::isfinite(fit.rms)) {
       return FailedPrecondition(name + ": the board views do not determine the lens (the fit diverged)");
     }
+    // Before any outlier is dropped: views without tilt stay without it.
+    if (const double tilt = MaxTiltDeg(fit.rvecs); tilt < options.required_tilt_deg) {
+      return FailedPrecondition(name + ": the board is never tilted more than " + Fixed(tilt, 1) +
+                                " degrees towards the camera (at least " +
+                                Fixed(options.required_tilt_deg, 0) +
+                                " needed in some views): fronto-parallel views cannot fix the focal length");
+    }
     const double median = Median(fit.view_rms);
     const double limit = std::max(options.outlier_factor * median, options.min_outlier_rms_px);
     std::vector<size_t> kept;
@@ -179,17 +198,9 @@ Result<IntrinsicsResult> CalibrateIntrinsics(std::string_view camera_id,
       for (int c = 0; c < 3; ++c) view.board_to_camera.linear()(r, c) = rotation.at<double>(r, c);
       view.board_to_camera.translation()[r] = fit.tvecs[a].at<double>(r);
     }
-    // The board's normal against the optical axis.
-    const double cos_tilt = std::min(1.0, std::abs(view.board_to_camera.linear()(2, 2)));
-    result.max_tilt_deg = std::max(result.max_tilt_deg, std::acos(cos_tilt) * 180.0 / M_PI);
     result.observations += int(object_points[active[a]].size());
   }
-  if (result.max_tilt_deg < options.required_tilt_deg) {
-    return FailedPrecondition(name + ": the board is never tilted more than " +
-                              Fixed(result.max_tilt_deg, 1) + " degrees towards the camera (at least " +
-                              Fixed(options.required_tilt_deg, 0) +
-                              " needed in some views): fronto-parallel views cannot fix the focal length");
-  }
+  result.max_tilt_deg = MaxTiltDeg(fit.rvecs);
   // OpenCV scales the deviations by the residual; a nearly exact fit would hide a weak geometry.
   const double noise_scale = std::max(1.0, 0.1 / std::max(fit.rms, 1e-12));
   const double sfx = fit.std_intrinsics.rows >= 2 ? fit.std_intrinsics.at<double>(0) : -1.0;

@@ -13,7 +13,8 @@ Status BlobDetectorOptions::Validate() const {
     return InvalidArgument("blobs: background must be 0 to below the threshold");
   if (!(min_area_px >= 1.0) || !(max_area_px >= min_area_px))
     return InvalidArgument("blobs: need 1 <= min_area_px <= max_area_px");
-  if (!(min_roundness >= 0.0 && min_roundness <= 1.0)) return InvalidArgument("blobs: min_roundness must be 0 to 1");
+  if (!(min_roundness >= 0.0 && min_roundness <= 1.0))
+    return InvalidArgument("blobs: min_roundness must be 0 to 1");
   if (edge_margin_px < 0 || pad_px < 0 || pad_px > 16)
     return InvalidArgument("blobs: edge_margin_px must be >= 0 and pad_px 0 to 16");
   return Status::Ok();
@@ -40,7 +41,9 @@ Status ReflectionMask::Learn(const CameraImage& empty_scene, int threshold, int 
   return Status::Ok();
 }
 
-int64_t ReflectionMask::masked_pixels() const { return std::count(masked_.begin(), masked_.end(), uint8_t{1}); }
+int64_t ReflectionMask::masked_pixels() const {
+  return std::count(masked_.begin(), masked_.end(), uint8_t{1});
+}
 
 struct BlobDetector::Scratch {
   std::vector<uint8_t> binary;
@@ -85,7 +88,8 @@ Status BlobDetector::Detect(const CameraImage& image, const ReflectionMask& mask
   const int margin = options_.edge_margin_px, pad = options_.pad_px;
   for (size_t i = 0; i < scratch_->contours.size(); ++i) {
     const cv::Rect box = cv::boundingRect(scratch_->contours[i]);
-    if (box.x < margin || box.y < margin || box.x + box.width > w - margin || box.y + box.height > h - margin) {
+    if (box.x < margin || box.y < margin || box.x + box.width > w - margin ||
+        box.y + box.height > h - margin) {
       ++rejected_last_;
       continue;
     }
@@ -96,7 +100,14 @@ Status BlobDetector::Detect(const CameraImage& image, const ReflectionMask& mask
     cv::Mat& own = scratch_->own;
     own.create(y1 - y0 + 1, x1 - x0 + 1, CV_8UC1);
     own.setTo(0);
-    cv::drawContours(own, scratch_->contours, int(i), cv::Scalar(255), cv::FILLED, cv::LINE_8, cv::noArray(), 0,
+    cv::drawContours(own,
+                     scratch_->contours,
+                     int(i),
+                     cv::Scalar(255),
+                     cv::FILLED,
+                     cv::LINE_8,
+                     cv::noArray(),
+                     0,
                      cv::Point(-x0, -y0));
     double sum = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, syy = 0.0, sxy = 0.0;
     int area = 0;

@@ -15,9 +15,10 @@ Status CameraMarkerOptions::Validate() const {
   return Status::Ok();
 }
 
-Result<std::unique_ptr<CameraMarkerSource>> CameraMarkerSource::Create(std::unique_ptr<CameraFrameSource> source,
-                                                                      std::vector<calib::CameraModel> cameras,
-                                                                      const CameraMarkerOptions& options) {
+Result<std::unique_ptr<CameraMarkerSource>> CameraMarkerSource::Create(
+    std::unique_ptr<CameraFrameSource> source,
+    std::vector<calib::CameraModel> cameras,
+    const CameraMarkerOptions& options) {
   MIMIC_RETURN_IF_ERROR(options.Validate());
   if (!source) return InvalidArgument("cameras: no camera source");
   const std::vector<CameraInfo>& infos = source->cameras();
@@ -33,8 +34,8 @@ Result<std::unique_ptr<CameraMarkerSource>> CameraMarkerSource::Create(std::uniq
     }
     if (infos[i].width != k.width || infos[i].height != k.height) {
       return InvalidArgument("cameras: " + infos[i].id + " delivers " + std::to_string(infos[i].width) + "x" +
-                             std::to_string(infos[i].height) + " but was calibrated at " + std::to_string(k.width) +
-                             "x" + std::to_string(k.height));
+                             std::to_string(infos[i].height) + " but was calibrated at " +
+                             std::to_string(k.width) + "x" + std::to_string(k.height));
     }
   }
   auto triangulator = MultiViewTriangulator::Create(std::move(cameras), options.triangulation);

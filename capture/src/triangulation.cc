@@ -39,7 +39,8 @@ Result<MultiViewTriangulator> MultiViewTriangulator::Create(std::vector<calib::C
                                                             const TriangulationOptions& options) {
   MIMIC_RETURN_IF_ERROR(options.Validate());
   if (cameras.size() < 2) return InvalidArgument("triangulation: needs at least 2 calibrated cameras");
-  if (cameras.size() > 16) return InvalidArgument("triangulation: at most 16 cameras (the camera mask's width)");
+  if (cameras.size() > 16)
+    return InvalidArgument("triangulation: at most 16 cameras (the camera mask's width)");
   if (int(cameras.size()) < options.min_views_new) {
     return InvalidArgument("triangulation: new markers need " + std::to_string(options.min_views_new) +
                            " views but the rig has " + std::to_string(cameras.size()) +
@@ -147,7 +148,8 @@ bool MultiViewTriangulator::Solve(std::vector<View>* views,
   return false;
 }
 
-double MultiViewTriangulator::ResidualMm(const std::vector<View>& views, const Eigen::Vector3d& point_mm) const {
+double MultiViewTriangulator::ResidualMm(const std::vector<View>& views,
+                                         const Eigen::Vector3d& point_mm) const {
   double sum = 0.0;
   for (const View& v : views) {
     const calib::CameraModel& cam = cameras_[v.camera];
@@ -198,7 +200,9 @@ void MultiViewTriangulator::ClaimTracked(int64_t time_ns, MarkerFrame* out) {
     }
   }
   // Closest claims first; each blob and each track-camera pair is taken once.
-  std::sort(claims.begin(), claims.end(), [](const Claim& a, const Claim& b) { return a.distance_px < b.distance_px; });
+  std::sort(claims.begin(), claims.end(), [](const Claim& a, const Claim& b) {
+    return a.distance_px < b.distance_px;
+  });
   std::vector<std::vector<View>> views(tracks_.size());
   std::vector<uint8_t> track_has_camera(tracks_.size() * cameras_.size(), 0);
   for (const Claim& claim : claims) {
@@ -295,10 +299,12 @@ void MultiViewTriangulator::PairNew(int64_t time_ns, MarkerFrame* out) {
   }
 }
 
-Status MultiViewTriangulator::Triangulate(const std::vector<CameraBlobs>& blobs, int64_t time_ns, MarkerFrame* out) {
+Status MultiViewTriangulator::Triangulate(const std::vector<CameraBlobs>& blobs,
+                                          int64_t time_ns,
+                                          MarkerFrame* out) {
   if (blobs.size() != cameras_.size()) {
-    return InvalidArgument("triangulation: blobs for " + std::to_string(blobs.size()) + " cameras, the rig has " +
-                           std::to_string(cameras_.size()));
+    return InvalidArgument("triangulation: blobs for " + std::to_string(blobs.size()) +
+                           " cameras, the rig has " + std::to_string(cameras_.size()));
   }
   out->points.clear();
   out->capture_time_ns = time_ns;

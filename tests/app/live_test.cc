@@ -25,11 +25,11 @@
 #include "mimic/app/natnet_replay.h"
 #include "mimic/app/session_recording.h"
 #include "mimic/capture/c3d_reader.h"
+#include "mimic/capture/camera_markers.h"
 #include "mimic/capture/natnet_client.h"
 #include "mimic/capture/natnet_server.h"
 #include "mimic/capture/osc.h"
 #include "mimic/capture/replay_source.h"
-#include "mimic/capture/camera_markers.h"
 #include "mimic/capture/synthetic_cameras.h"
 #include "support/face_camera_rig.h"
 #include "support/ict_rig.h"
@@ -516,9 +516,8 @@ TEST(LivePipeline, CamerasFeedThePipelineAsNatNetDoes) {
   // In real time the rig's clock starts at the steady clock of the first set.
   rig.markers = [&truth, start_ns = int64_t{-1}](int64_t time_ns, std::vector<Eigen::Vector3d>* out) mutable {
     if (start_ns < 0) start_ns = time_ns;
-    const int64_t f = std::clamp<int64_t>(std::llround(double(time_ns - start_ns) * 1e-9 * truth.point_rate_hz),
-                                          0,
-                                          truth.frame_count() - 1);
+    const int64_t f = std::clamp<int64_t>(
+        std::llround(double(time_ns - start_ns) * 1e-9 * truth.point_rate_hz), 0, truth.frame_count() - 1);
     out->clear();
     for (const MarkerPoint& m : truth.Frame(f)) out->push_back(m.position_mm);
   };
@@ -551,9 +550,8 @@ TEST(LivePipeline, CamerasFeedThePipelineAsNatNetDoes) {
   if (!kSanitized) {
     EXPECT_GE(c.last_labeled.load(), int64_t(marker_template.size()) - 6);
   }
-  const auto camera_line = std::find_if(health.begin(), health.end(), [](const auto& line) {
-    return line.first == "camera face-0";
-  });
+  const auto camera_line = std::find_if(
+      health.begin(), health.end(), [](const auto& line) { return line.first == "camera face-0"; });
   ASSERT_NE(camera_line, health.end());
   EXPECT_NE(camera_line->second.find(" 0 dropped"), std::string::npos) << camera_line->second;
 
@@ -565,7 +563,8 @@ TEST(LivePipeline, CamerasFeedThePipelineAsNatNetDoes) {
     for (const MarkerPoint& p : raw->session.Frame(f)) {
       if (!p.valid) continue;
       double nearest = 1e300;
-      for (const MarkerPoint& t : truth.Frame(f)) nearest = std::min(nearest, (t.position_mm - p.position_mm).norm());
+      for (const MarkerPoint& t : truth.Frame(f))
+        nearest = std::min(nearest, (t.position_mm - p.position_mm).norm());
       errors.push_back(nearest);
     }
   }
@@ -573,8 +572,11 @@ TEST(LivePipeline, CamerasFeedThePipelineAsNatNetDoes) {
   std::sort(errors.begin(), errors.end());
   EXPECT_LT(errors[errors.size() / 2], 0.5);
   EXPECT_LT(errors[errors.size() * 95 / 100], 1.0);
-  std::printf("camera session: %zu points, error median %.3f / p95 %.3f / p99 %.3f mm\n", errors.size(),
-              errors[errors.size() / 2], errors[errors.size() * 95 / 100], errors[errors.size() * 99 / 100]);
+  std::printf("camera session: %zu points, error median %.3f / p95 %.3f / p99 %.3f mm\n",
+              errors.size(),
+              errors[errors.size() / 2],
+              errors[errors.size() * 95 / 100],
+              errors[errors.size() * 99 / 100]);
 }
 
 // `mimic live --record` killed with SIGKILL mid-session: `mimic recover` rebuilds both C3D files

@@ -75,7 +75,7 @@ TEST(BundleAdjustment, RecoversAFourCameraRigFromBoardViews) {
 
 TEST(BundleAdjustment, RejectsBlundersWithTheRobustLoss) {
   const auto truth = testing::RingRig(4);
-  auto scene = testing::MakeBoardScene(truth, {});
+  auto scene = testing::MakeBoardScene(truth, {.views = 20, .close_views = 10});
   // Twelve 20 px blunders, as a mis-refined corner gives.
   std::mt19937_64 rng(5);
   std::uniform_int_distribution<size_t> pick_view(0, scene.views.size() - 1);
@@ -122,6 +122,27 @@ TEST(BundleAdjustment, HoldsTheIntrinsicsItIsToldToHold) {
   }
   // Camera 0 is the gauge.
   EXPECT_TRUE(result->cameras[0].world_to_camera.isApprox(Eigen::Isometry3d::Identity(), 1e-12));
+}
+
+TEST(BundleAdjustment, LocatesATargetWithTheWholeRigHeld) {
+  const auto truth = testing::RingRig(4);
+  const auto scene = testing::MakeBoardScene(truth, {.views = 1, .close_views = 0});
+  std::map<int, Eigen::Isometry3d> start{{0, scene.target_to_world[0]}};
+  start[0].translation() += Eigen::Vector3d(8.0, -5.0, 6.0);
+  start[0].linear() =
+      start[0].linear() * Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  BundleAdjustmentOptions options;
+  options.intrinsics = IntrinsicsRefinement::None();
+  options.refine_poses = false;
+  const auto result = BundleAdjust(truth, scene.views, start, options);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  for (size_t i = 0; i < truth.size(); ++i) {
+    EXPECT_TRUE(result->cameras[i].world_to_camera.isApprox(truth[i].world_to_camera, 1e-12));
+  }
+  const Eigen::Isometry3d& got = result->target_to_world.at(0);
+  EXPECT_LT(AngleDeg(got.linear(), scene.target_to_world[0].linear()), 0.1);
+  EXPECT_LT((got.translation() - scene.target_to_world[0].translation()).norm(), 0.5);
+  EXPECT_LT(result->report.rms_px, 0.3);
 }
 
 TEST(EstimateInitialExtrinsics, ChainsPosesAlongTheMostSharedViews) {

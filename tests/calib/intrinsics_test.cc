@@ -177,7 +177,7 @@ TEST(Intrinsics, FrontoParallelViewsAreDegenerate) {
   const BoardOptions board;
   std::mt19937 rng(3);
   std::vector<BoardDetection> views;
-  for (int v = 0; v < 10; ++v) {
+  for (int v = 0; v < 6; ++v) {
     const Eigen::Isometry3d pose =
         BoardPose(board, 450.0 + 20.0 * v, 0.0, 0.0, 10.0 * v, -30.0 + 6.0 * v, 0.0);
     views.push_back(Observe(truth, board, pose, 0.2, &rng));

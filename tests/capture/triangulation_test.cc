@@ -1,6 +1,8 @@
 // Blobs and triangulation against the synthetic rig's ground truth: sub-pixel centres, reflection
 // masks, 3D accuracy in a 1 m cube, no ghosts among close face markers, tracking through
 // occlusions and dropped cameras, and the errors a bad set-up gets.
+#include "mimic/capture/triangulation.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,7 +13,6 @@
 #include "mimic/capture/blob_detector.h"
 #include "mimic/capture/camera_markers.h"
 #include "mimic/capture/synthetic_cameras.h"
-#include "mimic/capture/triangulation.h"
 #include "support/face_camera_rig.h"
 
 namespace mimic::capture {
@@ -81,7 +82,8 @@ std::vector<Eigen::Vector2d> IsolatedTruth(const SyntheticSetTruth::Camera& came
     if (!m.drawn) continue;
     bool isolated = true;
     for (size_t j = 0; j < camera.markers.size(); ++j) {
-      if (j != i && camera.markers[j].drawn && (camera.markers[j].pixel - m.pixel).norm() < apart_px) isolated = false;
+      if (j != i && camera.markers[j].drawn && (camera.markers[j].pixel - m.pixel).norm() < apart_px)
+        isolated = false;
     }
     if (isolated) pixels.push_back(m.pixel);
   }
@@ -104,7 +106,8 @@ double NearestTruthMm(const std::vector<Eigen::Vector3d>& truth, const Eigen::Ve
 
 TEST(BlobDetector, FindsEveryIsolatedMarkerWithinAFewHundredthsOfAPixel) {
   const std::vector<Eigen::Vector3d> markers = CubeMarkers(60, 3);
-  auto rig = SyntheticCameraRig::Create(Rig([&](int64_t, std::vector<Eigen::Vector3d>* out) { *out = markers; }, 1));
+  auto rig =
+      SyntheticCameraRig::Create(Rig([&](int64_t, std::vector<Eigen::Vector3d>* out) { *out = markers; }, 1));
   ASSERT_TRUE(rig.ok()) << rig.status().ToString();
   CameraFrameSet set;
   ASSERT_TRUE((*rig)->Next(&set, 0).value());
@@ -128,8 +131,8 @@ TEST(BlobDetector, FindsEveryIsolatedMarkerWithinAFewHundredthsOfAPixel) {
 TEST(BlobDetector, TheMaskLearnedFromTheEmptySceneHidesReflectionsButNotMarkers) {
   std::vector<Eigen::Vector3d> markers = CubeMarkers(20, 5);
   bool empty = true;
-  SyntheticRigOptions options =
-      Rig([&](int64_t, std::vector<Eigen::Vector3d>* out) { empty ? out->clear() : (void)(*out = markers); }, 0);
+  SyntheticRigOptions options = Rig(
+      [&](int64_t, std::vector<Eigen::Vector3d>* out) { empty ? out->clear() : (void)(*out = markers); }, 0);
   options.reflections.assign(4, {{{100.0, 100.0}, 3.0, 250.0}, {{500.5, 300.25}, 2.0, 200.0}});
   auto rig = SyntheticCameraRig::Create(options);
   ASSERT_TRUE(rig.ok()) << rig.status().ToString();
@@ -167,7 +170,7 @@ TEST(BlobDetector, RejectsSpecksElongatedGlintsAndBadSizes) {
   image.height = 48;
   image.pixels.assign(64 * 48, 10);
   image.valid = true;
-  image.pixels[10 * 64 + 10] = 255;                           // a hot pixel
+  image.pixels[10 * 64 + 10] = 255;                               // a hot pixel
   for (int x = 20; x < 40; ++x) image.pixels[30 * 64 + x] = 200;  // a glint along an edge
   for (int y = 8; y < 13; ++y) {
     for (int x = 48; x < 53; ++x) image.pixels[size_t(y) * 64 + x] = 200;  // a marker
@@ -229,7 +232,9 @@ TEST(MultiViewTriangulator, MedianErrorUnderHalfAMillimetreWithPointTwoPixelNois
   }
   EXPECT_EQ(ghosts, 0);
   EXPECT_LT(Median(errors), 0.5);
-  std::printf("3D error over %zu points: median %.3f mm, max %.3f mm\n", errors.size(), Median(errors),
+  std::printf("3D error over %zu points: median %.3f mm, max %.3f mm\n",
+              errors.size(),
+              Median(errors),
               *std::max_element(errors.begin(), errors.end()));
 }
 
@@ -268,8 +273,10 @@ TEST(CameraMarkerSource, TracksAMovingFaceFromRenderedImagesWithoutGhosts) {
   EXPECT_LT(Median(errors), 0.5);
   EXPECT_GT(found / frames, 0.97);  // occluded in two of four cameras, a new marker waits a frame
   EXPECT_GT(tracked / (frames - 1), 0.95);
-  std::printf("face: %.1f%% of markers found, %.1f%% tracked, median error %.3f mm\n", 100.0 * found / frames,
-              100.0 * tracked / (frames - 1), Median(errors));
+  std::printf("face: %.1f%% of markers found, %.1f%% tracked, median error %.3f mm\n",
+              100.0 * found / frames,
+              100.0 * tracked / (frames - 1),
+              Median(errors));
 }
 
 TEST(MultiViewTriangulator, KeepsTrackedMarkersThroughADroppedCameraAndTwoViews) {

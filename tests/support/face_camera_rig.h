@@ -24,9 +24,11 @@ inline std::vector<calib::CameraModel> FaceCameraArc(int count,
   const Eigen::Vector3d level = Eigen::Vector3d(forward.x(), forward.y(), 0.0).normalized();
   std::vector<calib::CameraModel> cameras;
   for (int i = 0; i < count; ++i) {
-    const double azimuth = (count > 1 ? (double(i) / (count - 1) - 0.5) : 0.0) * arc_deg * std::numbers::pi / 180.0;
+    const double azimuth =
+        (count > 1 ? (double(i) / (count - 1) - 0.5) : 0.0) * arc_deg * std::numbers::pi / 180.0;
     const Eigen::Vector3d direction = Eigen::AngleAxisd(azimuth, Eigen::Vector3d::UnitZ()) * level;
-    const Eigen::Vector3d centre = head_mm + distance_mm * direction + Eigen::Vector3d(0.0, 0.0, i % 2 ? 150.0 : -50.0);
+    const Eigen::Vector3d centre =
+        head_mm + distance_mm * direction + Eigen::Vector3d(0.0, 0.0, i % 2 ? 150.0 : -50.0);
     calib::CameraIntrinsics k;
     k.width = 640;
     k.height = 480;

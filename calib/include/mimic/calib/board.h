@@ -83,10 +83,13 @@ Status WriteBoardPdf(const std::filesystem::path& path, const BoardOptions& opti
 // The board as a grey PNG at `dpi` whose pHYs chunk records the resolution, so it prints at scale.
 Status WriteBoardPng(const std::filesystem::path& path, const BoardOptions& options, double dpi);
 
-// BOARD.json. Errors name the source and the field (`board.tag_size_mm`).
+// The board's fields as BOARD.json and the calibration file hold them: "family" ("tag36h11"),
+// "columns", "rows", "tag_size_mm", "spacing", "first_id", "margin_mm".
 nlohmann::ordered_json BoardToJson(const BoardOptions& options);
-// Reads a board object (the fields of BoardToJson, "format" not needed); `where` prefixes errors.
+// Reads those fields ("margin_mm" may be left out); `where` prefixes errors ("rig.json.board").
 Result<BoardOptions> BoardFromJson(const nlohmann::json& object, std::string_view where);
+// BOARD.json: "format": "mimic-board", "version": 1 and the board's fields. Errors name the
+// source and the field ("BOARD.json.tag_size_mm: missing").
 Result<BoardOptions> ParseBoardJson(std::string_view text, std::string_view source);
 Result<BoardOptions> ReadBoardJson(const std::filesystem::path& path);
 // Written atomically (a temporary file renamed over `path`).

@@ -46,6 +46,9 @@ struct RobustSchedule {
 
 struct BundleAdjustmentOptions {
   IntrinsicsRefinement intrinsics;
+  // false: every camera pose is held too and only the targets move, as when a calibrated rig
+  // locates a board (the one lying on the floor) from all the cameras that see it.
+  bool refine_poses = true;
   RobustSchedule schedule;
 
   Status Validate() const { return schedule.Validate(); }
@@ -76,9 +79,9 @@ struct BundleAdjustmentResult {
 };
 
 // Refines `cameras` (their poses and intrinsics as the start) and the views' target poses. Every
-// view number in `views` needs a start in `target_to_world`, every camera needs at least one view;
-// errors name the camera or view. Solved with DENSE_SCHUR on one thread (SPARSE_SCHUR beyond 50
-// cameras), the view poses eliminated first.
+// view number in `views` needs a start in `target_to_world`, every camera with something to refine
+// needs at least one view; errors name the camera or view. Solved with DENSE_SCHUR on one thread
+// (SPARSE_SCHUR beyond 50 cameras), the view poses eliminated first.
 Result<BundleAdjustmentResult> BundleAdjust(std::span<const CameraModel> cameras,
                                             std::span<const TargetView> views,
                                             const std::map<int, Eigen::Isometry3d>& target_to_world,

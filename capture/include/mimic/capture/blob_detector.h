@@ -16,8 +16,8 @@
 namespace mimic::capture {
 
 struct BlobDetectorOptions {
-  int threshold = 60;       // DN: a pixel this bright or brighter belongs to a blob
-  int background = 16;      // DN subtracted before weighting: the dark level around markers
+  int threshold = 60;        // DN: a pixel this bright or brighter belongs to a blob
+  int background = 16;       // DN subtracted before weighting: the dark level around markers
   double min_area_px = 3.0;  // thresholded pixels; smaller is sensor noise or a far stray
   double max_area_px = 2500.0;
   // Minor over major axis of the blob's second moments (1 = circle). A marker seen whole is round;
@@ -40,7 +40,8 @@ struct Blob {
 class ReflectionMask {
  public:
   ReflectionMask() = default;
-  ReflectionMask(int width, int height) : width_(width), height_(height), masked_(size_t(width) * height, 0) {}
+  ReflectionMask(int width, int height)
+      : width_(width), height_(height), masked_(size_t(width) * height, 0) {}
 
   // Marks every pixel at or above `threshold` in `empty_scene`, grown by `grow_px` so the glow
   // around a reflection goes too. Call for several frames of the empty scene.

@@ -45,9 +45,9 @@ class CameraMarkerSource {
 
   // Learns the reflection masks from the next `mask_sets` sets (the scene must be empty).
   Status LearnReflections(int timeout_ms);
-  // The next set's markers: frame_number counts sets from 1 (as C3D numbers frames), capture_time_ns is the set's exposure
-  // instant, arrival_time_ns when the set was complete. False on timeout or the end of a finite
-  // source.
+  // The next set's markers: frame_number counts sets from 1 (as C3D numbers frames), capture_time_ns is the
+  // set's exposure instant, arrival_time_ns when the set was complete. False on timeout or the end of a
+  // finite source.
   Result<bool> Next(MarkerFrame* out, int timeout_ms);
 
   const std::vector<CameraInfo>& cameras() const { return source_->cameras(); }

@@ -29,7 +29,7 @@ struct CameraInfo {
   std::string label;  // for people: device path and model
   int width = 0, height = 0;
   double frames_per_second = 0.0;
-  std::string pixel_format;         // "GREY", "YUYV", "MJPG" or "synthetic"
+  std::string pixel_format;             // "GREY", "YUYV", "MJPG" or "synthetic"
   bool timestamp_end_of_frame = false;  // the driver stamps when the frame was received, not exposed
 };
 
@@ -43,7 +43,7 @@ struct CameraFrameSet {
 struct CameraSourceHealth {
   struct Camera {
     int64_t frames = 0;
-    int64_t dropped = 0;       // sequence gaps and frames never matched into a set
+    int64_t dropped = 0;  // sequence gaps and frames never matched into a set
     int64_t reconnects = 0;
     bool streaming = false;
     std::string problem;  // empty while streaming; else what went wrong, naming the camera

@@ -42,7 +42,7 @@ struct CameraBlobs {
 
 struct TriangulationStats {
   int points = 0;
-  int tracked = 0;   // points carried on from the previous frame
+  int tracked = 0;  // points carried on from the previous frame
   int new_points = 0;
   int rejected_pairs = 0;  // epipolar pairs no third view confirmed (ghost candidates)
   int unused_blobs = 0;
@@ -82,12 +82,14 @@ class MultiViewTriangulator {
   double ResidualMm(const std::vector<View>& views, const Eigen::Vector3d& point_mm) const;
   void ClaimTracked(int64_t time_ns, MarkerFrame* out);
   void PairNew(int64_t time_ns, MarkerFrame* out);
-  void Emit(const std::vector<View>& views, const Eigen::Vector3d& point_mm, double residual_px,
+  void Emit(const std::vector<View>& views,
+            const Eigen::Vector3d& point_mm,
+            double residual_px,
             MarkerFrame* out);
 
   std::vector<calib::CameraModel> cameras_;
   TriangulationOptions options_;
-  std::vector<Eigen::Matrix<double, 3, 4>> projections_;  // normalized, per camera
+  std::vector<Eigen::Matrix<double, 3, 4>> projections_;    // normalized, per camera
   std::vector<std::vector<Eigen::Matrix3d>> fundamentals_;  // normalized coordinates, [i][j]
   std::vector<Track> tracks_;
 
