@@ -141,6 +141,9 @@ struct LivePipeline::Impl {
   // Counts the frame's place in the sequence; false for a frame the face must not go back to.
   bool Sequence(int64_t frame_number, FrameSequence* sequence, LiveCounters* counters);
   void QueueForProcessing(const StreamFrame& frame, LiveCounters* counters);
+  void NoteReceiveError(const Status& error);
+  // Counts a datagram and hands it to the recorder, when recording.
+  void RecordDatagram(const capture::NatNetDatagram& datagram, LiveCounters* counters);
   void UpdateRates(const LiveCounters& counters,
                    int64_t now_ns,
                    int64_t* second_start,
@@ -311,21 +314,11 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
     const int64_t now = SteadyNowNs();
     UpdateRates(*counters, now, &second_start, &frames_at_second, &datagrams_at_second);
     if (!got.ok()) {
-      std::lock_guard lock(text_mutex);
-      receive_error = got.status().ToString();
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      NoteReceiveError(got.status());
       continue;
     }
     if (!*got) continue;
-    counters->datagrams.fetch_add(1, std::memory_order_relaxed);
-    counters->bytes.fetch_add(int64_t(datagram.bytes.size()), std::memory_order_relaxed);
-    if (raw_ring) {
-      if (raw_ring->TryPush(datagram)) {
-        counters->recorded_datagrams.fetch_add(1, std::memory_order_relaxed);
-      } else {
-        counters->record_dropped.fetch_add(1, std::memory_order_relaxed);
-      }
-    }
+    RecordDatagram(datagram, counters);
     const auto kind = client->Handle(datagram, &frame, &error);
     if (kind == capture::NatNetClient::Kind::kError) {
       counters->decode_errors.fetch_add(1, std::memory_order_relaxed);
@@ -347,6 +340,25 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
   receive_done = true;
   process_wake.fetch_add(1, std::memory_order_release);
   process_wake.notify_one();
+}
+
+void LivePipeline::Impl::NoteReceiveError(const Status& error) {
+  {
+    std::lock_guard lock(text_mutex);
+    receive_error = error.ToString();
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the source is tried again
+}
+
+void LivePipeline::Impl::RecordDatagram(const capture::NatNetDatagram& datagram, LiveCounters* counters) {
+  counters->datagrams.fetch_add(1, std::memory_order_relaxed);
+  counters->bytes.fetch_add(int64_t(datagram.bytes.size()), std::memory_order_relaxed);
+  if (!raw_ring) return;
+  if (raw_ring->TryPush(datagram)) {
+    counters->recorded_datagrams.fetch_add(1, std::memory_order_relaxed);
+  } else {
+    counters->record_dropped.fetch_add(1, std::memory_order_relaxed);
+  }
 }
 
 void LivePipeline::Impl::UpdateRates(const LiveCounters& counters,
@@ -404,9 +416,7 @@ void LivePipeline::Impl::ReceiveCameras(LiveCounters* counters) {
     const int64_t now = SteadyNowNs();
     UpdateRates(*counters, now, &second_start, &frames_at_second, &datagrams_at_second);
     if (!got.ok()) {
-      std::lock_guard lock(text_mutex);
-      receive_error = got.status().ToString();
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      NoteReceiveError(got.status());
       continue;
     }
     if (!*got) continue;
@@ -418,13 +428,7 @@ void LivePipeline::Impl::ReceiveCameras(LiveCounters* counters) {
       CameraFrameToNatNet(decoded, &frame);
       datagram.arrival_ns = decoded.points.arrival_time_ns;
       if (natnet::EncodeFrameOfData(frame, kCameraRecordVersion, &datagram.bytes).ok()) {
-        counters->datagrams.fetch_add(1, std::memory_order_relaxed);
-        counters->bytes.fetch_add(int64_t(datagram.bytes.size()), std::memory_order_relaxed);
-        if (raw_ring->TryPush(datagram)) {
-          counters->recorded_datagrams.fetch_add(1, std::memory_order_relaxed);
-        } else {
-          counters->record_dropped.fetch_add(1, std::memory_order_relaxed);
-        }
+        RecordDatagram(datagram, counters);
       } else {
         counters->decode_errors.fetch_add(1, std::memory_order_relaxed);
       }

@@ -172,6 +172,19 @@ TEST(MimicCli, LiveTakesItsOptionsFromAConfigFileAndDiagnosesSilence) {
 }
 
 // VMC out needs a template to solve activations from, and a destination that resolves.
+// A calibration whose cameras are not plugged in (there are none here) or a broken calibration
+// file: the live appliance refuses to start and names the camera or the file.
+TEST(MimicCli, LiveCamerasNameWhatIsMissing) {
+  const std::string calibration = std::string(MIMIC_TEST_DATA_DEFAULT) + "/calib/calibration.json";
+  const CliRun absent = Mimic({"live", "--cameras", calibration, "--headless", "--duration", "1"});
+  EXPECT_EQ(absent.exit_code, 1);
+  EXPECT_NE(absent.output.find("usb-046d_0825_A1B2C3"), std::string::npos) << absent.output;
+  EXPECT_NE(absent.output.find("calibration.json"), std::string::npos) << absent.output;
+  const CliRun missing = Mimic({"live", "--cameras", "no-such-rig.json", "--headless", "--duration", "1"});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.output.find("no-such-rig.json"), std::string::npos) << missing.output;
+}
+
 TEST(MimicCli, LiveVmcNamesWhatIsWrong) {
   const std::string take_template = std::string(MIMIC_ASSET_DIR) + "/takes/facial-sing.template.csv";
   const CliRun unresolved = Mimic({"live",
