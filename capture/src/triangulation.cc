@@ -176,12 +176,10 @@ void MultiViewTriangulator::Emit(const std::vector<View>& views,
 }
 
 void MultiViewTriangulator::ClaimTracked(int64_t time_ns, MarkerFrame* out) {
-  struct Claim {
-    double distance_px;
-    int track, camera, blob;
-  };
-  std::vector<Claim> claims;
-  std::vector<Eigen::Vector3d> predicted(tracks_.size());
+  std::vector<Claim>& claims = claims_;
+  std::vector<Eigen::Vector3d>& predicted = predicted_;
+  claims.clear();
+  predicted.resize(tracks_.size());
   for (size_t t = 0; t < tracks_.size(); ++t) {
     const double dt = double(time_ns - tracks_[t].time_ns) * 1e-9;
     predicted[t] = tracks_[t].position_mm + tracks_[t].velocity_mm_s * dt;
@@ -201,10 +199,13 @@ void MultiViewTriangulator::ClaimTracked(int64_t time_ns, MarkerFrame* out) {
   }
   // Closest claims first; each blob and each track-camera pair is taken once.
   std::sort(claims.begin(), claims.end(), [](const Claim& a, const Claim& b) {
-    return a.distance_px < b.distance_px;
+    return a.distance2_px < b.distance2_px;
   });
-  std::vector<std::vector<View>> views(tracks_.size());
-  std::vector<uint8_t> track_has_camera(tracks_.size() * cameras_.size(), 0);
+  std::vector<std::vector<View>>& views = track_views_;
+  if (views.size() < tracks_.size()) views.resize(tracks_.size());
+  for (size_t t = 0; t < tracks_.size(); ++t) views[t].clear();
+  std::vector<uint8_t>& track_has_camera = track_has_camera_;
+  track_has_camera.assign(tracks_.size() * cameras_.size(), 0);
   for (const Claim& claim : claims) {
     uint8_t& taken = track_has_camera[size_t(claim.track) * cameras_.size() + size_t(claim.camera)];
     if (taken || used_[claim.camera][claim.blob]) continue;

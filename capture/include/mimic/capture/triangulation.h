@@ -69,6 +69,10 @@ class MultiViewTriangulator {
     int camera = 0;
     int blob = 0;
   };
+  struct Claim {  // a tracked marker's prediction near a blob
+    double distance2_px;
+    int track, camera, blob;
+  };
   struct Track {
     Eigen::Vector3d position_mm;
     Eigen::Vector3d velocity_mm_s = Eigen::Vector3d::Zero();
@@ -98,6 +102,10 @@ class MultiViewTriangulator {
   std::vector<std::vector<uint8_t>> used_;
   const std::vector<CameraBlobs>* blobs_ = nullptr;
   std::vector<Track> next_tracks_;
+  std::vector<Claim> claims_;
+  std::vector<Eigen::Vector3d> predicted_;
+  std::vector<std::vector<View>> track_views_;
+  std::vector<uint8_t> track_has_camera_;
   TriangulationStats stats_;
 };
 
