@@ -144,11 +144,12 @@ struct LivePipeline::Impl {
   void NoteReceiveError(const Status& error);
   // Counts a datagram and hands it to the recorder, when recording.
   void RecordDatagram(const capture::NatNetDatagram& datagram, LiveCounters* counters);
-  void UpdateRates(const LiveCounters& counters,
-                   int64_t now_ns,
-                   int64_t* second_start,
-                   int64_t* frames_at_second,
-                   int64_t* datagrams_at_second);
+  // The counts at the start of the current second, for the rates the HUD shows.
+  struct RateWindow {
+    int64_t start_ns = 0, frames = 0, datagrams = 0;
+  };
+  // Once a second: the frame and packet rates, and the source's status republished.
+  void UpdateRates(const LiveCounters& counters, int64_t now_ns, RateWindow* window);
   void PublishClientStatus(const LiveCounters& counters, int64_t now_ns);
   void Process(LiveCounters* counters);
   void Record(LiveCounters* counters);
@@ -306,13 +307,13 @@ void LivePipeline::Impl::Receive(LiveCounters* counters) {
   StreamFrame decoded;
   decoded.points.points.reserve(kPointsPrepared);
   FrameSequence sequence;
-  int64_t second_start = SteadyNowNs(), frames_at_second = 0, datagrams_at_second = 0;
+  RateWindow rates{SteadyNowNs()};
   Status error;
-  PublishClientStatus(*counters, second_start);
+  PublishClientStatus(*counters, rates.start_ns);
   while (!stop.load(std::memory_order_relaxed)) {
     auto got = client->Receive(&datagram, 50);
     const int64_t now = SteadyNowNs();
-    UpdateRates(*counters, now, &second_start, &frames_at_second, &datagrams_at_second);
+    UpdateRates(*counters, now, &rates);
     if (!got.ok()) {
       NoteReceiveError(got.status());
       continue;
@@ -361,20 +362,14 @@ void LivePipeline::Impl::RecordDatagram(const capture::NatNetDatagram& datagram,
   }
 }
 
-void LivePipeline::Impl::UpdateRates(const LiveCounters& counters,
-                                     int64_t now_ns,
-                                     int64_t* second_start,
-                                     int64_t* frames_at_second,
-                                     int64_t* datagrams_at_second) {
-  if (now_ns - *second_start < 1'000'000'000) return;
+void LivePipeline::Impl::UpdateRates(const LiveCounters& counters, int64_t now_ns, RateWindow* window) {
+  if (now_ns - window->start_ns < 1'000'000'000) return;
   const int64_t frames_now = counters.frames.load(std::memory_order_relaxed);
   const int64_t datagrams_now = counters.datagrams.load(std::memory_order_relaxed);
-  const double seconds = double(now_ns - *second_start) * 1e-9;
-  fps.store(double(frames_now - *frames_at_second) / seconds, std::memory_order_relaxed);
-  packets_per_second.store(double(datagrams_now - *datagrams_at_second) / seconds, std::memory_order_relaxed);
-  *frames_at_second = frames_now;
-  *datagrams_at_second = datagrams_now;
-  *second_start = now_ns;
+  const double seconds = double(now_ns - window->start_ns) * 1e-9;
+  fps.store(double(frames_now - window->frames) / seconds, std::memory_order_relaxed);
+  packets_per_second.store(double(datagrams_now - window->datagrams) / seconds, std::memory_order_relaxed);
+  *window = {now_ns, frames_now, datagrams_now};
   PublishClientStatus(counters, now_ns);
 }
 
@@ -408,13 +403,13 @@ void LivePipeline::Impl::ReceiveCameras(LiveCounters* counters) {
   capture::NatNetDatagram datagram;
   datagram.bytes.reserve(kDatagramPrepared);
   FrameSequence sequence;
-  int64_t second_start = SteadyNowNs(), frames_at_second = 0, datagrams_at_second = 0;
+  RateWindow rates{SteadyNowNs()};
   int64_t first_exposure_ns = -1;
-  PublishClientStatus(*counters, second_start);
+  PublishClientStatus(*counters, rates.start_ns);
   while (!stop.load(std::memory_order_relaxed)) {
     auto got = options.cameras->Next(&decoded.points, 50);
     const int64_t now = SteadyNowNs();
-    UpdateRates(*counters, now, &second_start, &frames_at_second, &datagrams_at_second);
+    UpdateRates(*counters, now, &rates);
     if (!got.ok()) {
       NoteReceiveError(got.status());
       continue;

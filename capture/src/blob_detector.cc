@@ -33,16 +33,14 @@ Status ReflectionMask::Learn(const CameraImage& empty_scene, int threshold, int 
       if (row[x] < threshold) continue;
       for (int dy = std::max(0, y - grow_px); dy <= std::min(height_ - 1, y + grow_px); ++dy) {
         for (int dx = std::max(0, x - grow_px); dx <= std::min(width_ - 1, x + grow_px); ++dx) {
-          masked_[size_t(dy) * width_ + dx] = 1;
+          uint8_t& pixel = masked_[size_t(dy) * width_ + dx];
+          masked_count_ += pixel == 0;
+          pixel = 1;
         }
       }
     }
   }
   return Status::Ok();
-}
-
-int64_t ReflectionMask::masked_pixels() const {
-  return std::count(masked_.begin(), masked_.end(), uint8_t{1});
 }
 
 struct BlobDetector::Scratch {

@@ -50,11 +50,12 @@ class ReflectionMask {
   bool masked(int x, int y) const { return masked_[size_t(y) * width_ + x] != 0; }
   int width() const { return width_; }
   int height() const { return height_; }
-  int64_t masked_pixels() const;
+  int64_t masked_pixels() const { return masked_count_; }
 
  private:
   int width_ = 0, height_ = 0;
   std::vector<uint8_t> masked_;
+  int64_t masked_count_ = 0;
 };
 
 class BlobDetector {
