@@ -39,6 +39,7 @@ add_subdirectory(tracking)
 add_subdirectory(face)
 add_subdirectory(retarget)
 add_subdirectory(viewer)
+add_subdirectory(speech)
 add_subdirectory(app)
 
 if(MIMIC_BUILD_TESTS)

@@ -1,6 +1,7 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ALSA REQUIRED)
 
 # What the commands share and the tests reach: the capture simulator.
 mimic_add_library(app
@@ -38,9 +39,12 @@ add_executable(mimic
   src/solve_command.cc
   src/live_command.cc
   src/replay_command.cc
-  src/calib_command.cc)
+  src/calib_command.cc
+  src/speak_command.cc
+  src/feedback_command.cc
+  src/alsa_duplex.cc)
 target_compile_options(mimic PRIVATE ${MIMIC_WARNING_FLAGS})
-target_link_libraries(mimic PRIVATE mimic_app_render mimic::app mimic::tracking mimic::capture mimic::face mimic::viewer CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(mimic PRIVATE mimic_app_render mimic::app mimic::speech mimic::tracking mimic::capture mimic::face mimic::viewer CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads ALSA::ALSA)
 install(TARGETS mimic RUNTIME DESTINATION bin)
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/assets/ DESTINATION share/mimic/assets)
 if(MIMIC_VIEWER_HAS_WINDOW)

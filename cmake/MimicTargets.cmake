@@ -18,6 +18,13 @@ if(MIMIC_SANITIZE)
   endif()
   add_compile_options(${_mimic_san_flags} -fno-omit-frame-pointer)
   add_link_options(${_mimic_san_flags})
+  if(MIMIC_SANITIZE MATCHES "address")
+    # Debian's Ceres is a static library built without ASan, and its copies of Eigen's inline
+    # allocator take malloc as aligned; under ASan Eigen's own copies do not and free through a
+    # header they put before the block. The linker keeps one copy of each, so a vector allocated
+    # by one and freed by the other overflows. Both take malloc as aligned (16 bytes, as ASan's is).
+    add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  endif()
 endif()
 
 if(MIMIC_BUILD_FUZZERS)

@@ -8,6 +8,12 @@ mimic_add_test(core_test
   SOURCES core/session_test.cc core/status_test.cc core/spsc_ring_test.cc core/triple_buffer_test.cc core/box_qp_test.cc
   DEPS mimic::core mimic_test_support)
 
+mimic_add_test(speech_test
+  SOURCES speech/audio_test.cc speech/textgrid_test.cc speech/phones_test.cc speech/utterance_test.cc
+    speech/pitch_test.cc speech/intensity_test.cc speech/psola_test.cc speech/prosody_test.cc
+    speech/feedback_test.cc speech/expressive_test.cc
+  DEPS mimic::speech mimic_test_support)
+
 mimic_add_test(calib_test
   SOURCES calib/bundle_adjustment_test.cc calib/wand_test.cc calib/floor_frame_test.cc
     calib/board_test.cc calib/tag_detector_test.cc calib/intrinsics_test.cc calib/calibration_test.cc
@@ -36,7 +42,7 @@ mimic_add_test(cameras_test
 
 mimic_add_test(app_test
   SOURCES app/cli_test.cc
-  DEPS mimic::capture mimic::viewer mimic_test_support nlohmann_json::nlohmann_json)
+  DEPS mimic::capture mimic::viewer mimic::speech mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(app_test PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>"
   MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 add_dependencies(app_test mimic)

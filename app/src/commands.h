@@ -33,6 +33,8 @@ void AddLiveCommand(CLI::App& cli, int* exit_code);
 void AddReplayCommand(CLI::App& cli, int* exit_code);
 void AddRecoverCommand(CLI::App& cli, int* exit_code);
 void AddCalibCommand(CLI::App& cli, int* exit_code);
+void AddSpeakCommand(CLI::App& cli, int* exit_code);
+void AddFeedbackCommand(CLI::App& cli, int* exit_code);
 
 // A command's failure: prints "<command>: <status>" to stderr and sets the exit code to 1.
 inline auto FailureReporter(std::string command, int* exit_code) {

@@ -29,9 +29,9 @@ namespace mimic::app {
 
 std::atomic<bool> g_interrupted{false};
 
-namespace {
+void OnInterrupt(int) { g_interrupted = true; }
 
-void OnSignal(int) { g_interrupted = true; }
+namespace {
 
 // Options from a TOML file (CLI11's own reader) or a JSON object: {"natnet": "udp://...",
 // "headless": true, ...}, keys named as the long flags.
@@ -274,8 +274,8 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
   std::cout.flush();
 
   g_interrupted = false;
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
+  std::signal(SIGINT, OnInterrupt);
+  std::signal(SIGTERM, OnInterrupt);
   // A file-size limit then fails the recorder's write (recording stops loudly) instead of
   // killing the appliance.
   std::signal(SIGXFSZ, SIG_IGN);

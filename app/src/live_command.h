@@ -40,7 +40,9 @@ struct LiveArgs {
 // returning true (checked once a frame). Returns the process exit code.
 int RunLive(const LiveArgs& args, const std::function<bool()>& finished = {});
 
-// Set by SIGINT / SIGTERM while RunLive runs.
+// Set by SIGINT / SIGTERM while RunLive (or live feedback) runs.
 extern std::atomic<bool> g_interrupted;
+// The handler that sets it.
+void OnInterrupt(int signal);
 
 }  // namespace mimic::app

@@ -30,6 +30,8 @@ int main(int argc, char** argv) {
   mimic::app::AddReplayCommand(cli, &exit_code);
   mimic::app::AddRecoverCommand(cli, &exit_code);
   mimic::app::AddCalibCommand(cli, &exit_code);
+  mimic::app::AddSpeakCommand(cli, &exit_code);
+  mimic::app::AddFeedbackCommand(cli, &exit_code);
   try {
     cli.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

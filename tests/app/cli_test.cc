@@ -14,6 +14,9 @@
 
 #include "mimic/capture/c3d_reader.h"
 #include "mimic/face/obj_mesh.h"
+#include "mimic/speech/audio.h"
+#include "mimic/speech/textgrid.h"
+#include "mimic/speech/utterance.h"
 #include "mimic/viewer/image.h"
 #include "support/temp_dir.h"
 #include "support/test_data.h"
@@ -712,3 +715,159 @@ TEST(MimicRetargetCli, ExportsAGlbOfTheTakeAndNamesATakeWithoutFrames) {
   EXPECT_NE(run.output.find(empty + ": no frames to export"), std::string::npos) << run.output;
   EXPECT_FALSE(std::filesystem::exists(glb));
 }
+
+namespace {
+
+std::string Speech(const std::string& file) {
+  return (mimic::testing::TestDataDir() / "speech" / file).string();
+}
+
+// The report's example: "Do not impose so many rules on me." in anger, "rules" at emphasis 1,
+// with the segmentation at its new times and the before/after picture.
+TEST(MimicSpeechCli, SpeakWritesTheExpressiveAudioItsSegmentationAndAPlot) {
+  mimic::testing::TempDir dir;
+  const std::string wav = (dir / "anger.wav").string(), grid = (dir / "anger.TextGrid").string();
+  const std::string plot = (dir / "anger.png").string();
+  const CliRun run = Mimic({"speak",
+                            "--wav",
+                            Speech("festival_rules.wav"),
+                            "--textgrid",
+                            Speech("festival_rules.TextGrid"),
+                            "--out",
+                            wav,
+                            "--textgrid-out",
+                            grid,
+                            "--emotion",
+                            "anger",
+                            "--emphasis",
+                            "rules=1",
+                            "--plot",
+                            plot});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("word 6 \"rules\": emphasis 1.00"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("x real time"), std::string::npos) << run.output;
+  const auto audio = mimic::speech::ReadAudio(wav);
+  ASSERT_TRUE(audio.ok()) << audio.status().ToString();
+  const auto textgrid = mimic::speech::ReadTextGrid(grid);
+  ASSERT_TRUE(textgrid.ok()) << textgrid.status().ToString();
+  EXPECT_NEAR(textgrid->xmax, audio->duration(), 1e-3);
+  const auto utterance = mimic::speech::BuildUtterance(*textgrid, audio->duration(), grid);
+  ASSERT_TRUE(utterance.ok()) << utterance.status().ToString();
+  EXPECT_EQ(utterance->words.size(), 8u);
+  const auto image = mimic::viewer::ReadPng(plot);
+  ASSERT_TRUE(image.ok()) << image.status().ToString();
+  EXPECT_EQ(image->width, 1600);
+  EXPECT_GT(image->height, 600);  // two panels, each with three tiers
+}
+
+TEST(MimicSpeechCli, SpeakStuttersOnAskAndAppliesPlainGlobalChanges) {
+  mimic::testing::TempDir dir;
+  const std::string wav = (dir / "out.wav").string(), grid = (dir / "out.TextGrid").string();
+  CliRun run = Mimic({"speak",
+                      "--wav",
+                      Speech("festival_bobby.wav"),
+                      "--textgrid",
+                      Speech("festival_bobby.TextGrid"),
+                      "--out",
+                      wav,
+                      "--textgrid-out",
+                      grid,
+                      "--stutter",
+                      "bobby=repeat:2,mill=prolong:0.6",
+                      "--emphasis",
+                      "big=0.5"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("\"Bobby\": repeat x2"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("\"mill\": prolong 0.60 s"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("\"big\": emphasis 0.50"), std::string::npos) << run.output;
+  // Plain global changes, without a segmentation.
+  run = Mimic(
+      {"speak", "--wav", Speech("espeak_neutral.wav"), "--out", wav, "--pitch", "1.2", "--duration", "1.3"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto in = mimic::speech::ReadAudio(Speech("espeak_neutral.wav"));
+  const auto out = mimic::speech::ReadAudio(wav);
+  ASSERT_TRUE(in.ok() && out.ok());
+  EXPECT_NEAR(out->duration() / in->duration(), 1.3, 1e-4);
+}
+
+TEST(MimicSpeechCli, SpeakNamesWhatIsWrong) {
+  mimic::testing::TempDir dir;
+  const std::string wav = (dir / "out.wav").string();
+  // A segmentation longer than its audio: names the file and the tier.
+  const std::string long_grid = (dir / "long.TextGrid").string();
+  {
+    std::ofstream f(long_grid);
+    f << "File type = \"ooTextFile\"\nObject class = \"TextGrid\"\n\nxmin = 0\nxmax = 9\ntiers? "
+         "<exists>\nsize = 1\n"
+         "item []:\n    item [1]:\n        class = \"IntervalTier\"\n        name = \"phones\"\n        xmin "
+         "= 0\n"
+         "        xmax = 9\n        intervals: size = 1\n        intervals [1]:\n            xmin = 0\n"
+         "            xmax = 9\n            text = \"aa\"\n";
+  }
+  CliRun run = Mimic({"speak", "--wav", Speech("festival_rules.wav"), "--textgrid", long_grid, "--out", wav});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("long.TextGrid"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("phones"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(wav));
+  // An unknown emotion lists the known ones; a word not in the sentence is named.
+  run = Mimic({"speak",
+               "--wav",
+               Speech("festival_rules.wav"),
+               "--textgrid",
+               Speech("festival_rules.TextGrid"),
+               "--out",
+               wav,
+               "--emotion",
+               "boredom"});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("surprise"), std::string::npos) << run.output;
+  run = Mimic({"speak",
+               "--wav",
+               Speech("festival_rules.wav"),
+               "--textgrid",
+               Speech("festival_rules.TextGrid"),
+               "--out",
+               wav,
+               "--stutter",
+               "banana=repeat:2"});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("\"banana\""), std::string::npos) << run.output;
+  run = Mimic({"speak", "--wav", Speech("festival_rules.wav"), "--out", wav, "--stutter", "me=wobble:2"});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("wobble"), std::string::npos) << run.output;
+  // Not audio at all: names the file.
+  run = Mimic({"speak", "--wav", Speech("festival_rules.TextGrid"), "--out", wav});
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("festival_rules.TextGrid"), std::string::npos) << run.output;
+  EXPECT_FALSE(std::filesystem::exists(wav));
+}
+
+TEST(MimicSpeechCli, FeedbackDelaysAndShiftsARecording) {
+  mimic::testing::TempDir dir;
+  const std::string wav = (dir / "heard.wav").string();
+  const CliRun run =
+      Mimic({"feedback", Speech("festival_rules.wav"), wav, "--delay-ms", "50", "--shift-semitones", "-6"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("latency 65.0 ms"), std::string::npos) << run.output;
+  const auto in = mimic::speech::ReadAudio(Speech("festival_rules.wav"));
+  const auto out = mimic::speech::ReadAudio(wav);
+  ASSERT_TRUE(in.ok() && out.ok());
+  EXPECT_EQ(out->samples.size(), in->samples.size());
+}
+
+// Live, through ALSA's null device (no sound card needed): opens, states its latency, runs, stops.
+TEST(MimicSpeechCli, FeedbackRunsLiveAndStatesItsLatency) {
+  const CliRun run =
+      Mimic({"feedback", "--live", "--device", "null", "--seconds", "0.3", "--delay-ms", "50"});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("feedback live: null -> null, 48000 Hz, periods of 64 frames; latency"),
+            std::string::npos)
+      << run.output;
+  EXPECT_NE(run.output.find("(50.0 ms feedback + "), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("stopped after"), std::string::npos) << run.output;
+  const CliRun missing = Mimic({"feedback", "--live", "--device", "no-such-device", "--seconds", "0.1"});
+  EXPECT_EQ(missing.exit_code, 1);
+  EXPECT_NE(missing.output.find("no-such-device"), std::string::npos) << missing.output;
+}
+
+}  // namespace

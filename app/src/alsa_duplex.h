@@ -1,0 +1,46 @@
+// An ALSA capture and playback pair at one rate, mono float, in small periods: what live
+// auditory feedback needs to hear the speaker and answer within a few milliseconds.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "mimic/core/status.h"
+
+namespace mimic::app {
+
+struct DuplexOptions {
+  std::string capture_device = "default";
+  std::string playback_device = "default";
+  unsigned rate_hz = 48000;
+  unsigned period_frames = 64;  // 1.3 ms at 48 kHz
+  unsigned periods = 3;         // in the playback buffer
+};
+
+class AlsaDuplex {
+ public:
+  static Result<std::unique_ptr<AlsaDuplex>> Open(const DuplexOptions& options);
+  ~AlsaDuplex();
+  AlsaDuplex(const AlsaDuplex&) = delete;
+  AlsaDuplex& operator=(const AlsaDuplex&) = delete;
+
+  unsigned rate_hz() const { return rate_hz_; }
+  unsigned period_frames() const { return period_frames_; }
+  // What the devices add as configured: one capture period and the playback buffer.
+  double device_latency_ms() const;
+  // One period each way; an overrun or underrun is recovered from and counted.
+  Status Read(float* period);
+  Status Write(const float* period);
+  int xruns() const { return xruns_; }
+
+ private:
+  AlsaDuplex() = default;
+  struct Devices;
+  std::unique_ptr<Devices> devices_;
+  unsigned rate_hz_ = 0;
+  unsigned period_frames_ = 0;
+  unsigned buffer_frames_ = 0;
+  int xruns_ = 0;
+};
+
+}  // namespace mimic::app
