@@ -32,6 +32,7 @@ struct Piece {
   bool silent = false;
   std::string label;
   PhoneInfo info;
+  int phone = -1;  // in the input; a held sound is several pieces of one phone
   int word = -1;
   int syllable = -1;
   double pitch_st = 0.0;
@@ -314,6 +315,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
     piece.output_s = (phone.end - phone.start) * factor[i] * global;
     piece.label = phone.label;
     piece.info = phone.info;
+    piece.phone = static_cast<int>(i);
     piece.word = phone.word;
     piece.syllable = phone.syllable;
     piece.pitch_st = override_st[i];
@@ -415,8 +417,21 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
     }
     Piece piece = phone_piece(i);
     if (starts_word && stutter[w] && stutter[w]->kind == StutterKind::kProlong &&
-        phone.info.phone_class != PhoneClass::kStop) {
-      piece.output_s = std::max(piece.output_s, stutter[w]->seconds);
+        phone.info.phone_class != PhoneClass::kStop && stutter[w]->seconds > piece.output_s) {
+      // The held sound rises in pitch and loudness as it goes on, by as much as a repetition's
+      // unit: in steps the pitch transition smooths.
+      constexpr int kSteps = 4;
+      const double source_step = (piece.source_end_s - piece.source_begin_s) / kSteps;
+      for (int k = 0; k < kSteps; ++k) {
+        Piece held = piece;
+        held.source_begin_s = piece.source_begin_s + k * source_step;
+        held.source_end_s = held.source_begin_s + source_step;
+        held.output_s = stutter[w]->seconds / kSteps;
+        held.pitch_st += options.repetition_rise_st * k / (kSteps - 1);
+        held.gain_db += options.repetition_rise_db * k / (kSteps - 1);
+        pieces.push_back(held);
+      }
+      continue;
     }
     pieces.push_back(piece);
   }
@@ -495,11 +510,18 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
   for (Word& word : out.words) word.start = total, word.end = 0.0, word.first_phone = 0, word.phone_end = 0;
   for (Syllable& syllable : out.syllables) syllable.start = total, syllable.end = 0.0;
   double t = 0.0;
+  int previous_phone = -1;
   for (const Piece& p : pieces) {
     const bool pause = p.silent || p.info.phone_class == PhoneClass::kPause || p.label.empty();
     const size_t index = out.phones.size();
-    if (pause && !out.phones.empty() && out.phones.back().info.phone_class == PhoneClass::kPause) {
-      out.phones.back().end = t + p.output_s;  // one pause interval, however it was made
+    const bool continued = !out.phones.empty() && (pause ? out.phones.back().info.phone_class == PhoneClass::kPause
+                                                         : p.phone >= 0 && p.phone == previous_phone);
+    previous_phone = p.silent ? -1 : p.phone;
+    if (continued) {
+      // One interval for a pause however it was made, and for a held sound.
+      out.phones.back().end = t + p.output_s;
+      if (!pause && p.word >= 0) out.words[static_cast<size_t>(p.word)].end = t + p.output_s;
+      if (!pause && p.syllable >= 0) out.syllables[static_cast<size_t>(p.syllable)].end = t + p.output_s;
     } else {
       Phone phone;
       phone.start = t;

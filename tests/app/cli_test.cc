@@ -810,26 +810,21 @@ TEST(MimicSpeechCli, SpeakNamesWhatIsWrong) {
   EXPECT_NE(run.output.find("phones"), std::string::npos) << run.output;
   EXPECT_FALSE(std::filesystem::exists(wav));
   // An unknown emotion lists the known ones; a word not in the sentence is named.
-  run = Mimic({"speak",
-               "--wav",
-               Speech("festival_rules.wav"),
-               "--textgrid",
-               Speech("festival_rules.TextGrid"),
-               "--out",
-               wav,
-               "--emotion",
-               "boredom"});
+  auto speak_rules = [&](const std::string& option, const std::string& value) {
+    return Mimic({"speak",
+                  "--wav",
+                  Speech("festival_rules.wav"),
+                  "--textgrid",
+                  Speech("festival_rules.TextGrid"),
+                  "--out",
+                  wav,
+                  option,
+                  value});
+  };
+  run = speak_rules("--emotion", "boredom");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.output.find("surprise"), std::string::npos) << run.output;
-  run = Mimic({"speak",
-               "--wav",
-               Speech("festival_rules.wav"),
-               "--textgrid",
-               Speech("festival_rules.TextGrid"),
-               "--out",
-               wav,
-               "--stutter",
-               "banana=repeat:2"});
+  run = speak_rules("--stutter", "banana=repeat:2");
   EXPECT_EQ(run.exit_code, 1);
   EXPECT_NE(run.output.find("\"banana\""), std::string::npos) << run.output;
   run = Mimic({"speak", "--wav", Speech("festival_rules.wav"), "--out", wav, "--stutter", "me=wobble:2"});

@@ -170,7 +170,12 @@ TEST(Prosody, ProlongationHoldsTheFirstSoundAndBlocksAreSilent) {
   // The block joins the leading pause: one pause interval, 0.4 s longer.
   EXPECT_NEAR(Length(out[0]), 0.2 + 0.4, 1e-9);
   EXPECT_EQ(out[5].label, "s");
-  EXPECT_NEAR(Length(out[5]), 0.8, 1e-9);
+  EXPECT_NEAR(Length(out[5]), 0.8, 1e-9);  // one interval, however many pieces hold it
+  // The held sound rises as it goes on, by a repetition unit's rise.
+  const Tier& pitch = plan->manipulation.pitch_shift_st;
+  EXPECT_NEAR(pitch.At(out[5].end - 0.05) - pitch.At(out[5].start + 0.05), options.repetition_rise_st, 0.05);
+  EXPECT_GT(plan->manipulation.gain_db.At(out[5].end - 0.05),
+            plan->manipulation.gain_db.At(out[5].start + 0.05));
   EXPECT_NEAR(plan->manipulation.time_map.duration_s(), 1.1 + 0.4 + (0.8 - 0.12), 1e-9);
 }
 

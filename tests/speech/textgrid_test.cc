@@ -7,23 +7,16 @@
 #include <string>
 
 #include "mimic/core/text_file.h"
+#include "support/speech_signals.h"
 #include "support/temp_dir.h"
 #include "support/test_data.h"
 
 namespace mimic::speech {
 namespace {
 
+using mimic::testing::IntervalTier;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
-
-TextGridTier IntervalTier(std::string name, std::vector<TextGridInterval> intervals) {
-  TextGridTier tier;
-  tier.name = std::move(name);
-  tier.xmin = intervals.front().xmin;
-  tier.xmax = intervals.back().xmax;
-  tier.intervals = std::move(intervals);
-  return tier;
-}
 
 // Awkward on purpose: a quote and non-ASCII in labels, times that need 16 and 17 digits, a time
 // Praat writes in exponent form, and a point tier.

@@ -6,11 +6,13 @@
 #include <string>
 
 #include "mimic/speech/audio.h"
+#include "support/speech_signals.h"
 #include "support/test_data.h"
 
 namespace mimic::speech {
 namespace {
 
+using mimic::testing::IntervalTier;
 using ::testing::AllOf;
 using ::testing::HasSubstr;
 
@@ -35,15 +37,6 @@ std::string Labels(const Utterance& u, size_t first, size_t end) {
   std::string labels;
   for (size_t p = first; p < end; ++p) labels += (labels.empty() ? "" : " ") + u.phones[p].label;
   return labels;
-}
-
-TextGridTier IntervalTier(std::string name, std::vector<TextGridInterval> intervals) {
-  TextGridTier tier;
-  tier.name = std::move(name);
-  tier.xmin = intervals.front().xmin;
-  tier.xmax = intervals.back().xmax;
-  tier.intervals = std::move(intervals);
-  return tier;
 }
 
 // "do not" with a leading pause, tiers named as MFA names a speaker's.

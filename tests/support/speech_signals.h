@@ -1,15 +1,18 @@
-// Speech-like test signals with known pitch and formants, and the measures the speech tests hold
-// output to: aligned pitch error in cents and formants from an LPC envelope.
+// Speech-like test signals with known pitch and formants, the measures the speech tests hold
+// output to (aligned pitch error in cents, formants from an LPC envelope), and TextGrid tiers made
+// in code.
 #pragma once
 
 #include <algorithm>
 #include <cmath>
 #include <functional>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include "mimic/speech/audio.h"
 #include "mimic/speech/pitch.h"
+#include "mimic/speech/textgrid.h"
 
 namespace mimic::testing {
 
@@ -117,6 +120,16 @@ inline std::vector<double> AbsCentsErrors(const speech::PitchTrack& out,
   }
   std::sort(errors.begin(), errors.end());
   return errors;
+}
+
+// An interval tier spanning its intervals.
+inline speech::TextGridTier IntervalTier(std::string name, std::vector<speech::TextGridInterval> intervals) {
+  speech::TextGridTier tier;
+  tier.name = std::move(name);
+  tier.xmin = intervals.front().xmin;
+  tier.xmax = intervals.back().xmax;
+  tier.intervals = std::move(intervals);
+  return tier;
 }
 
 inline double Quantile(const std::vector<double>& sorted, double q) {
