@@ -239,8 +239,10 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
   std::vector<std::string> pause_reason(word_count);
   for (size_t w = 0; w < word_count; ++w) {
     const double hesitation = uniform(random), automatic = uniform(random), length = uniform(random);
-    if (w > 0 && hesitation < preset.hesitation_rate) {
-      pause_before[w] = preset.hesitation_s;
+    // Hesitations: the emotion's own, and more and longer ones as fluency falls.
+    if (w > 0 && hesitation < preset.hesitation_rate + 0.3 * disfluency) {
+      pause_before[w] =
+          std::max(preset.hesitation_s, disfluency > 0.0 ? 0.2 + 0.8 * disfluency * length : 0.0);
       pause_reason[w] = "hesitation";
     }
     if (disfluency > 0.0 && !stutter[w] && automatic < 0.6 * disfluency) {
@@ -514,8 +516,9 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
   for (const Piece& p : pieces) {
     const bool pause = p.silent || p.info.phone_class == PhoneClass::kPause || p.label.empty();
     const size_t index = out.phones.size();
-    const bool continued = !out.phones.empty() && (pause ? out.phones.back().info.phone_class == PhoneClass::kPause
-                                                         : p.phone >= 0 && p.phone == previous_phone);
+    const bool continued =
+        !out.phones.empty() && (pause ? out.phones.back().info.phone_class == PhoneClass::kPause
+                                      : p.phone >= 0 && p.phone == previous_phone);
     previous_phone = p.silent ? -1 : p.phone;
     if (continued) {
       // One interval for a pause however it was made, and for a held sound.

@@ -188,6 +188,17 @@ TEST(Prosody, FluencyStuttersOnItsOwnTheSameWayForASeed) {
   EXPECT_FALSE(a->changes.empty());
   EXPECT_GT(a->manipulation.time_map.duration_s(), 1.1);
   EXPECT_EQ(a->manipulation.time_map.duration_s(), b->manipulation.time_map.duration_s());
+  // Fluency 0 also hesitates between words, on some seeds.
+  int hesitations = 0;
+  for (uint32_t seed = 1; seed <= 20; ++seed) {
+    options.seed = seed;
+    const Result<ProsodyPlan> plan = PlanProsody(BabySaw(), 1.1, options);
+    ASSERT_TRUE(plan.ok());
+    for (const WordChange& change : plan->changes)
+      hesitations += change.stutter.starts_with("hesitation") ? 1 : 0;
+  }
+  EXPECT_GT(hesitations, 0);
+  EXPECT_LT(hesitations, 20);
   ProsodyOptions fluent;
   const Result<ProsodyPlan> c = PlanProsody(BabySaw(), 1.1, fluent);
   ASSERT_TRUE(c.ok());
