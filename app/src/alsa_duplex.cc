@@ -49,8 +49,9 @@ Status Configure(snd_pcm_t* pcm,
 }  // namespace
 
 Result<std::unique_ptr<AlsaDuplex>> AlsaDuplex::Open(const DuplexOptions& options) {
-  if (options.period_frames == 0 || options.periods < 2) {
-    return InvalidArgument("audio: a period of at least one frame and at least two periods");
+  if (options.period_frames < 16 || options.period_frames > 8192 || options.periods < 2 ||
+      options.periods > 16) {
+    return InvalidArgument("audio: periods of 16 to 8192 frames, 2 to 16 of them");
   }
   std::unique_ptr<AlsaDuplex> duplex(new AlsaDuplex);
   duplex->devices_ = std::make_unique<Devices>();

@@ -65,7 +65,8 @@ int RunLiveFeedback(const DuplexOptions& devices, const speech::FeedbackOptions&
     }
     ++periods;
     if (now - last_report >= std::chrono::seconds(1)) {
-      std::cout << "feedback live: " << periods * duplex.period_frames() / duplex.rate_hz() << " s of audio, "
+      std::cout << "feedback live: "
+                << static_cast<double>(periods) * duplex.period_frames() / duplex.rate_hz() << " s of audio, "
                 << duplex.xruns() << " over/underruns\n";
       last_report = now;
     }
@@ -116,6 +117,9 @@ void AddFeedbackCommand(CLI::App& cli, int* exit_code) {
     Result<speech::FeedbackProcessor> processor =
         speech::FeedbackProcessor::Create(audio->sample_rate, options);
     if (!processor.ok()) return fail(processor.status());
+    // The input runs on by the latency, so the last words are heard too.
+    const size_t tail = static_cast<size_t>(std::ceil(processor->latency_ms() * 1e-3 * audio->sample_rate));
+    audio->samples.resize(audio->samples.size() + tail, 0.0f);
     speech::Audio heard;
     heard.sample_rate = audio->sample_rate;
     heard.samples.resize(audio->samples.size());

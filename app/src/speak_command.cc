@@ -27,6 +27,18 @@ Result<double> ParseNumber(std::string_view text, std::string_view what) {
   return value;
 }
 
+// A whole number within [low, high], checked before it becomes an int.
+Result<int> ParseCount(std::string_view text, std::string_view what, int low, int high) {
+  Result<double> value = ParseNumber(text, what);
+  if (!value.ok()) return value.status();
+  if (*value != std::floor(*value) || *value < low || *value > high) {
+    return InvalidArgument(std::string(what) + ": \"" + std::string(text) +
+                           "\" is not a whole number within " + std::to_string(low) + ".." +
+                           std::to_string(high));
+  }
+  return static_cast<int>(*value);
+}
+
 // "word" or "word#2" (its second occurrence).
 Result<speech::WordSelector> ParseSelector(std::string_view text, std::string_view what) {
   speech::WordSelector selector;
@@ -34,12 +46,10 @@ Result<speech::WordSelector> ParseSelector(std::string_view text, std::string_vi
   selector.word = std::string(text.substr(0, hash));
   if (selector.word.empty()) return InvalidArgument(std::string(what) + ": a word is missing before '='");
   if (hash != std::string_view::npos) {
-    Result<double> n = ParseNumber(text.substr(hash + 1), what);
-    if (!n.ok() || *n < 1 || *n != std::floor(*n)) {
-      return InvalidArgument(std::string(what) + ": \"" + std::string(text) +
-                             "\": the occurrence after # is 1, 2, ...");
-    }
-    selector.occurrence = static_cast<int>(*n);
+    Result<int> n =
+        ParseCount(text.substr(hash + 1), std::string(what) + " (the occurrence after #)", 1, 1000);
+    if (!n.ok()) return n.status();
+    selector.occurrence = *n;
   }
   return selector;
 }
@@ -80,13 +90,13 @@ Result<speech::WordStutter> ParseStutter(std::string_view text) {
     return InvalidArgument("--stutter: \"" + std::string(kind) + "\" is not repeat, prolong or block");
   }
   if (colon != std::string_view::npos) {
-    Result<double> value = ParseNumber(spec.substr(colon + 1), "--stutter");
-    if (!value.ok()) return value.status();
     if (stutter.kind == speech::StutterKind::kRepeat) {
-      if (*value != std::floor(*value))
-        return InvalidArgument("--stutter: repeat takes a whole number of units");
-      stutter.repetitions = static_cast<int>(*value);
+      Result<int> units = ParseCount(spec.substr(colon + 1), "--stutter (repeat units)", 1, 10);
+      if (!units.ok()) return units.status();
+      stutter.repetitions = *units;
     } else {
+      Result<double> value = ParseNumber(spec.substr(colon + 1), "--stutter");
+      if (!value.ok()) return value.status();
       stutter.seconds = *value;
     }
   }
@@ -98,10 +108,8 @@ Result<speech::PhoneOverride> ParsePhoneOverride(std::string_view text) {
   const size_t equals = text.find('=');
   if (equals == std::string_view::npos)
     return InvalidArgument("--phone: \"" + std::string(text) + "\" is not N=FACTOR[:ST[:DB]]");
-  Result<double> index = ParseNumber(text.substr(0, equals), "--phone");
+  Result<int> index = ParseCount(text.substr(0, equals), "--phone (the phone index)", 0, 1000000);
   if (!index.ok()) return index.status();
-  if (*index < 0 || *index != std::floor(*index))
-    return InvalidArgument("--phone: the phone index is 0, 1, ...");
   speech::PhoneOverride phone;
   phone.phone = static_cast<size_t>(*index);
   std::string_view rest = text.substr(equals + 1);
@@ -181,6 +189,8 @@ void AddSpeakCommand(CLI::App& cli, int* exit_code) {
       if (!p.ok()) return fail(p.status());
       options.prosody.phone_overrides.push_back(*p);
     }
+    if (!textgrid_out.empty() && textgrid_in.empty())
+      return fail(InvalidArgument("--textgrid-out needs --textgrid"));
     const auto start = std::chrono::steady_clock::now();
     std::string notice;
     Result<speech::Audio> neutral = speech::ReadAudio(wav_in, &notice);
@@ -216,17 +226,18 @@ void AddSpeakCommand(CLI::App& cli, int* exit_code) {
         wav_out, made->audio, hot ? speech::SampleFormat::kFloat32 : speech::SampleFormat::kPcm16);
     if (!written.ok()) return fail(written);
     if (!textgrid_out.empty()) {
-      if (!utterance) return fail(InvalidArgument("--textgrid-out needs --textgrid"));
       Status saved = speech::WriteTextGrid(textgrid_out, made->plan.textgrid);
       if (!saved.ok()) return fail(saved);
     }
 
-    Result<speech::PitchTrack> after = speech::TrackPitch(made->audio, options.pitch);
-    if (!after.ok()) return fail(after.status());
+    // The output's own f0, for the report and the plot; an output too short to measure has none.
+    Result<speech::PitchTrack> measured = speech::TrackPitch(made->audio, options.pitch);
+    const speech::PitchTrack after = measured.ok() ? *measured : speech::PitchTrack{};
     const double in_s = neutral->duration(), out_s = made->audio.duration();
     std::cout << "speech: " << Fixed(in_s, 3) << " s -> " << Fixed(out_s, 3) << " s (x"
               << Fixed(out_s / in_s, 4) << "), median f0 " << Fixed(made->source_pitch.MedianF0(), 1)
-              << " -> " << Fixed(after->MedianF0(), 1) << " Hz, emotion " << options.prosody.emotion << "\n";
+              << " -> " << (measured.ok() ? Fixed(after.MedianF0(), 1) : std::string("n/a"))
+              << " Hz, emotion " << options.prosody.emotion << "\n";
     for (const speech::WordChange& change : made->plan.changes) {
       std::cout << "  word " << change.word + 1 << " \"" << utterance->words[change.word].text << "\":";
       if (change.emphasis > 0.0) std::cout << " emphasis " << Fixed(change.emphasis, 2);
@@ -241,7 +252,7 @@ void AddSpeakCommand(CLI::App& cli, int* exit_code) {
       Status plotted =
           speech::WriteSpeechPlot(plot_out,
                                   {{"before: " + wav_in, &*neutral, &made->source_pitch, before_grid},
-                                   {"after: " + wav_out, &made->audio, &*after, after_grid}});
+                                   {"after: " + wav_out, &made->audio, &after, after_grid}});
       if (!plotted.ok()) return fail(plotted);
     }
   });

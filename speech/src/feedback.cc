@@ -24,6 +24,8 @@ Result<FeedbackProcessor> FeedbackProcessor::Create(double sample_rate, const Fe
   processor.ratio_ = std::exp2(options.shift_semitones / 12.0);
   processor.delay_ = static_cast<size_t>(std::lround(options.delay_ms * 1e-3 * sample_rate));
   processor.window_ = static_cast<size_t>(std::lround(options.shift_window_ms * 1e-3 * sample_rate));
+  if (processor.window_ < 4)
+    return InvalidArgument("feedback: the shift window is under four samples at this rate");
   processor.history_.assign(processor.delay_ + processor.window_ + 4, 0.0f);
   return processor;
 }

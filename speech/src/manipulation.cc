@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cmath>
 
 namespace mimic::speech {
 
 void Tier::Add(double t_s, double value) {
-  assert((points_.empty() || t_s >= points_.back().first) && "tier points come in time order");
-  points_.emplace_back(t_s, value);
+  points_.emplace_back(points_.empty() ? t_s : std::max(t_s, points_.back().first), value);
 }
 
 double Tier::At(double t_s) const {
@@ -30,13 +30,13 @@ TimeMap TimeMap::Uniform(double source_duration_s, double factor) {
 }
 
 void TimeMap::Append(double source_begin_s, double source_end_s, double output_duration_s) {
-  if (output_duration_s <= 0.0) return;
+  if (!(output_duration_s > 0.0) || !std::isfinite(output_duration_s)) return;
   const double begin = duration_s();
   spans_.push_back({begin, begin + output_duration_s, source_begin_s, source_end_s, false});
 }
 
 void TimeMap::AppendSilence(double output_duration_s) {
-  if (output_duration_s <= 0.0) return;
+  if (!(output_duration_s > 0.0) || !std::isfinite(output_duration_s)) return;
   const double begin = duration_s();
   spans_.push_back({begin, begin + output_duration_s, 0.0, 0.0, true});
 }

@@ -48,12 +48,19 @@ Status WriteSpeechPlot(const std::filesystem::path& path,
                        const std::vector<SpeechPanel>& panels,
                        const SpeechPlotOptions& options) {
   if (panels.empty()) return InvalidArgument("plot: nothing to draw");
-  if (options.width_px < 2 * kMargin + 100) return InvalidArgument("plot: width too small");
+  if (options.width_px < 2 * kMargin + 100 || options.width_px > 20000) {
+    return InvalidArgument("plot: the width must be 220..20000 pixels");
+  }
+  if (!(options.f0_min_hz > 0.0 && options.f0_max_hz > options.f0_min_hz)) {
+    return InvalidArgument("plot: the f0 axis needs 0 < min < max");
+  }
   double duration = 0.0;
   int height = 0;
   for (const SpeechPanel& panel : panels) {
-    if (panel.audio == nullptr || panel.pitch == nullptr)
+    if (panel.audio == nullptr || panel.pitch == nullptr) {
       return InvalidArgument("plot: a panel needs audio and f0");
+    }
+    if (!(panel.audio->sample_rate > 0.0)) return InvalidArgument("plot: a panel's audio has no sample rate");
     duration = std::max(duration, panel.audio->duration());
     height += PanelHeight(panel);
   }

@@ -81,7 +81,8 @@ Tier RampedSteps(const std::vector<Piece>& pieces, double (*value)(const Piece&)
     } else if (v != value(pieces[k - 1])) {
       const double half =
           std::min({transition_s / 2.0, pieces[k - 1].output_s / 2.0, pieces[k].output_s / 2.0});
-      tier.Add(start - half, value(pieces[k - 1]));
+      // A piece shorter than two transitions: its ramps meet, and must not cross by rounding.
+      tier.Add(std::max(start - half, tier.points().back().first), value(pieces[k - 1]));
       tier.Add(start + half, v);
     }
     start += pieces[k].output_s;
@@ -92,7 +93,7 @@ Tier RampedSteps(const std::vector<Piece>& pieces, double (*value)(const Piece&)
 
 // The syllable that carries a word's accent: the stressed one, else the word's first.
 int AccentedSyllable(const Utterance& utterance, const Word& word) {
-  if (word.first_syllable < 0) return -1;
+  if (word.first_syllable < 0 || word.first_syllable >= word.syllable_end) return -1;
   for (int s = word.first_syllable; s < word.syllable_end; ++s) {
     if (utterance.syllables[static_cast<size_t>(s)].stress == 1) return s;
   }
@@ -173,31 +174,73 @@ std::string FormatSeconds(double seconds) {
   return text;
 }
 
+// An utterance built in code may not hold together: every index must point inside its vectors.
+Status CheckUtterance(const Utterance& u) {
+  const int phones = static_cast<int>(u.phones.size()), words = static_cast<int>(u.words.size()),
+            syllables = static_cast<int>(u.syllables.size());
+  for (size_t i = 0; i < u.phones.size(); ++i) {
+    const Phone& p = u.phones[i];
+    if (p.word >= words || p.syllable >= syllables || !(p.end > p.start)) {
+      return InvalidArgument("utterance: phone " + std::to_string(i) + " has no length or points outside");
+    }
+  }
+  for (size_t w = 0; w < u.words.size(); ++w) {
+    const Word& word = u.words[w];
+    if (word.first_phone > word.phone_end || static_cast<int>(word.phone_end) > phones ||
+        word.first_syllable > word.syllable_end || word.syllable_end > syllables) {
+      return InvalidArgument("utterance: word " + std::to_string(w) + " points outside");
+    }
+  }
+  for (size_t s = 0; s < u.syllables.size(); ++s) {
+    const Syllable& syllable = u.syllables[s];
+    if (syllable.first_phone > syllable.phone_end || static_cast<int>(syllable.phone_end) > phones ||
+        syllable.word >= words) {
+      return InvalidArgument("utterance: syllable " + std::to_string(s) + " points outside");
+    }
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status ProsodyOptions::Validate() const {
+  // Ranges a voice survives; beyond them PSOLA has nothing sensible to copy.
+  auto within = [](double value, double low, double high) { return value >= low && value <= high; };
+  auto word_error = [](const WordSelector& selector, const std::string& what) {
+    return InvalidArgument("\"" + selector.word + "\": " + what);
+  };
   for (const WordEmphasis& e : emphasis) {
-    if (!(e.emphasis >= 0.0 && e.emphasis <= 1.0)) {
-      return InvalidArgument("emphasis of \"" + e.selector.word + "\" must be within 0..1");
-    }
+    if (!within(e.emphasis, 0.0, 1.0)) return word_error(e.selector, "emphasis must be within 0..1");
+    if (e.selector.occurrence < 0)
+      return word_error(e.selector, "the occurrence is 1, 2, ... (0: every one)");
   }
   for (const WordStutter& s : stutters) {
     if (s.kind == StutterKind::kRepeat && (s.repetitions < 1 || s.repetitions > 10)) {
-      return InvalidArgument("stutter on \"" + s.selector.word + "\": repetitions must be 1..10");
+      return word_error(s.selector, "stutter repetitions must be 1..10");
     }
     if (s.kind != StutterKind::kRepeat && !(s.seconds > 0.0 && s.seconds <= 5.0)) {
-      return InvalidArgument("stutter on \"" + s.selector.word + "\": seconds must be within (0, 5]");
+      return word_error(s.selector, "stutter seconds must be within (0, 5]");
     }
+    if (s.selector.occurrence < 0)
+      return word_error(s.selector, "the occurrence is 1, 2, ... (0: every one)");
   }
-  if (!(fluency >= 0.0 && fluency <= 1.0)) return InvalidArgument("fluency must be within 0..1");
-  if (!(pitch_factor > 0.0) || !(range_factor >= 0.0) || !(duration_factor > 0.0)) {
-    return InvalidArgument("pitch and duration factors must be positive, the range factor not negative");
+  if (!within(fluency, 0.0, 1.0)) return InvalidArgument("fluency must be within 0..1");
+  if (!within(pitch_factor, 0.25, 4.0)) return InvalidArgument("the pitch factor must be within 0.25..4");
+  if (!within(range_factor, 0.0, 4.0)) return InvalidArgument("the range factor must be within 0..4");
+  if (!within(duration_factor, 0.1, 10.0))
+    return InvalidArgument("the duration factor must be within 0.1..10");
+  if (!within(gain_db, -40.0, 40.0)) return InvalidArgument("the gain must be within +-40 dB");
+  if (!within(repetition_rise_st, -12.0, 12.0) || !within(repetition_rise_db, -12.0, 12.0)) {
+    return InvalidArgument("the rise across repetitions must be within +-12 semitones and +-12 dB");
   }
-  if (!(std::abs(gain_db) <= 40.0)) return InvalidArgument("gain must be within +-40 dB");
-  if (!(repetition_gap_s >= 0.0)) return InvalidArgument("the repetition gap must not be negative");
+  if (!within(repetition_gap_s, 0.0, 2.0)) return InvalidArgument("the repetition gap must be within 0..2 s");
   for (const PhoneOverride& o : phone_overrides) {
-    if (!(o.duration_factor > 0.0))
-      return InvalidArgument("phone override: duration factor must be positive");
+    const std::string phone = "phone override " + std::to_string(o.phone) + ": ";
+    if (!within(o.duration_factor, 0.1, 10.0))
+      return InvalidArgument(phone + "the duration factor must be 0.1..10");
+    if (!within(o.pitch_st, -24.0, 24.0))
+      return InvalidArgument(phone + "the pitch must be within +-24 semitones");
+    if (!within(o.gain_db, -40.0, 40.0)) return InvalidArgument(phone + "the gain must be within +-40 dB");
   }
   return Status::Ok();
 }
@@ -206,6 +249,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
                                 double source_duration_s,
                                 const ProsodyOptions& options) {
   MIMIC_RETURN_IF_ERROR(options.Validate());
+  MIMIC_RETURN_IF_ERROR(CheckUtterance(utterance));
   Result<const EmotionPreset*> found = FindEmotion(options.emotion);
   if (!found.ok()) return found.status();
   const EmotionPreset& preset = **found;
@@ -247,9 +291,12 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
     }
     if (disfluency > 0.0 && !stutter[w] && automatic < 0.6 * disfluency) {
       const Word& word = utterance.words[w];
-      if (word.phone_end <= word.first_phone) continue;
+      size_t sounding = word.first_phone;
+      while (sounding < word.phone_end && utterance.phones[sounding].info.phone_class == PhoneClass::kPause)
+        ++sounding;
+      if (sounding >= word.phone_end) continue;  // a word of silence has nothing to stutter on
       WordStutter s;
-      const PhoneClass first = utterance.phones[word.first_phone].info.phone_class;
+      const PhoneClass first = utterance.phones[sounding].info.phone_class;
       if (first == PhoneClass::kContinuant) {
         s.kind = StutterKind::kProlong;
         s.seconds = 0.3 + disfluency * (0.6 + 0.6 * length);
@@ -375,6 +422,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
         for (int u = 0; u < units; ++u) {
           const double rise_st = options.repetition_rise_st * u, rise_db = options.repetition_rise_db * u;
           for (size_t c = word.first_phone; c < std::min(vowel, word.phone_end); ++c) {
+            if (utterance.phones[c].info.phone_class == PhoneClass::kPause) continue;
             Piece onset = phone_piece(c);
             onset.syllable = -1;
             onset.pitch_st += rise_st;
@@ -412,14 +460,18 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
         change.stutter += (change.stutter.empty() ? "" : ", ") + std::string("block ") +
                           FormatSeconds(stutter[w]->seconds) + " (a stop cannot be prolonged)";
       } else if (stutter[w] && stutter[w]->kind == StutterKind::kProlong) {
+        const bool held =
+            phone.info.phone_class != PhoneClass::kPause && stutter[w]->seconds > phone_piece(i).output_s;
         change.stutter += (change.stutter.empty() ? "" : ", ") + std::string("prolong ") +
-                          FormatSeconds(stutter[w]->seconds);
+                          FormatSeconds(stutter[w]->seconds) +
+                          (held ? "" : " (no longer than the sound: unchanged)");
       }
       if (change.emphasis > 0.0 || !change.stutter.empty()) plan.changes.push_back(change);
     }
     Piece piece = phone_piece(i);
     if (starts_word && stutter[w] && stutter[w]->kind == StutterKind::kProlong &&
-        phone.info.phone_class != PhoneClass::kStop && stutter[w]->seconds > piece.output_s) {
+        phone.info.phone_class != PhoneClass::kStop && phone.info.phone_class != PhoneClass::kPause &&
+        stutter[w]->seconds > piece.output_s) {
       // The held sound rises in pitch and loudness as it goes on, by as much as a repetition's
       // unit: in steps the pitch transition smooths.
       constexpr int kSteps = 4;
@@ -483,7 +535,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
       t += p.output_s;
     }
   }
-  std::normal_distribution<double> jitter(0.0, preset.jitter_st);
+  std::normal_distribution<double> jitter(0.0, preset.jitter_st > 0.0 ? preset.jitter_st : 1.0);
   double next_jitter = 0.0, jitter_now = 0.0;
   for (double t = 0.0;; t = std::min(total, t + 0.005)) {
     if (preset.jitter_st > 0.0 && t >= next_jitter) {

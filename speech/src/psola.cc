@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <string>
 
 namespace mimic::speech {
 namespace {
@@ -140,6 +141,9 @@ Result<Audio> Resynthesize(const PsolaSource& source,
   const double median =
       manipulation.pitch_median_hz > 0.0 ? manipulation.pitch_median_hz : source.track->MedianF0();
   const double duration = map.duration_s();
+  if (!std::isfinite(duration) || duration > 3600.0) {
+    return InvalidArgument("PSOLA: an output of " + std::to_string(duration) + " s is more than an hour");
+  }
   Audio out;
   out.sample_rate = fs;
   out.samples.assign(static_cast<size_t>(std::ceil(duration * fs)), 0.0f);
@@ -163,8 +167,11 @@ Result<Audio> Resynthesize(const PsolaSource& source,
     double f0 = at.silent ? 0.0 : source.track->F0At(TimeMap::SourceTime(at, u));
     if (!(f0 > 0.0)) f0 = marks_f0;
     const double base = median > 0.0 ? median : f0;
-    return manipulation.pitch_level * base * std::pow(f0 / base, manipulation.pitch_range * range_scale(u)) *
-           std::exp2(manipulation.pitch_shift_st.At(u) / 12.0);
+    const double target = manipulation.pitch_level * base *
+                          std::pow(f0 / base, manipulation.pitch_range * range_scale(u)) *
+                          std::exp2(manipulation.pitch_shift_st.At(u) / 12.0);
+    // Whatever the tiers ask, a period stays between 0.5 ms (or four samples) and 50 ms.
+    return std::isfinite(target) ? std::clamp(target, 20.0, std::min(2000.0, fs / 4.0)) : f0;
   };
 
   double t = 0.0;                                      // output time of the grain being placed

@@ -847,7 +847,8 @@ TEST(MimicSpeechCli, FeedbackDelaysAndShiftsARecording) {
   const auto in = mimic::speech::ReadAudio(Speech("festival_rules.wav"));
   const auto out = mimic::speech::ReadAudio(wav);
   ASSERT_TRUE(in.ok() && out.ok());
-  EXPECT_EQ(out->samples.size(), in->samples.size());
+  // Longer by the latency, so the last words are heard too.
+  EXPECT_EQ(out->samples.size(), in->samples.size() + 65 * 16);
 }
 
 // Live, through ALSA's null device (no sound card needed): opens, states its latency, runs, stops.

@@ -232,6 +232,21 @@ TEST(Prosody, NamesWhatItCannotDo) {
   ProsodyOptions phone;
   phone.phone_overrides = {{42, 2.0, 0.0, 0.0}};
   EXPECT_FALSE(PlanProsody(BabySaw(), 1.1, phone).ok());
+  // Settings no voice survives are refused, not attempted (a huge range would stall PSOLA).
+  for (auto bad :
+       {&ProsodyOptions::pitch_factor, &ProsodyOptions::range_factor, &ProsodyOptions::duration_factor}) {
+    ProsodyOptions extreme;
+    extreme.*bad = 100.0;
+    EXPECT_FALSE(PlanProsody(BabySaw(), 1.1, extreme).ok());
+    extreme.*bad = std::nan("");
+    EXPECT_FALSE(PlanProsody(BabySaw(), 1.1, extreme).ok());
+  }
+  // An utterance made in code that does not hold together.
+  Utterance broken = BabySaw();
+  broken.words[1].phone_end = 99;
+  const Result<ProsodyPlan> d = PlanProsody(broken, 1.1, ProsodyOptions{});
+  ASSERT_FALSE(d.ok());
+  EXPECT_NE(d.status().message().find("word 1"), std::string::npos);
 }
 
 TEST(Emotion, EveryPresetIsThereAndFoundByName) {

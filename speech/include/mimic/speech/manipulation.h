@@ -11,7 +11,8 @@ namespace mimic::speech {
 // when it has no points.
 class Tier {
  public:
-  // Points come in time order; two at the same time make a step.
+  // Points come in time order (an earlier time is taken as the last point's); two at the same
+  // time make a step.
   void Add(double t_s, double value);
   double At(double t_s) const;
   bool empty() const { return points_.empty(); }
@@ -35,7 +36,7 @@ class TimeMap {
  public:
   static TimeMap Uniform(double source_duration_s, double factor);
 
-  // Appends after the last span; spans of no output length are dropped.
+  // Appends after the last span; spans of no (or no finite) output length are dropped.
   void Append(double source_begin_s, double source_end_s, double output_duration_s);
   void AppendSilence(double output_duration_s);
 
