@@ -1,8 +1,8 @@
 #include "mimic/speech/emotion.h"
 
-#include <algorithm>
-#include <cctype>
 #include <string>
+
+#include "text.h"
 
 namespace mimic::speech {
 
@@ -128,10 +128,7 @@ const std::vector<EmotionPreset>& EmotionPresets() {
 }
 
 Result<const EmotionPreset*> FindEmotion(std::string_view name) {
-  std::string lower(name);
-  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) {
-    return static_cast<char>(std::tolower(c));
-  });
+  const std::string lower = AsciiLower(name);
   std::string known;
   for (const EmotionPreset& preset : EmotionPresets()) {
     if (preset.name == lower) return &preset;

@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <optional>
 
+#include "text.h"
+
 namespace mimic::speech {
 namespace {
 
@@ -92,21 +94,6 @@ constexpr std::array<std::u32string_view, 7> kIpaWeak = {U"ə", U"ɚ", U"ɐ", U"
 constexpr std::array<std::string_view, 12> kPauses = {
     "", "sil", "sp", "spn", "pau", "h#", "#", "<p:>", "<sil>", "brth", "epi", "_"};
 
-std::string_view Trim(std::string_view s) {
-  const auto space = [](char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; };
-  while (!s.empty() && space(s.front())) s.remove_prefix(1);
-  while (!s.empty() && space(s.back())) s.remove_suffix(1);
-  return s;
-}
-
-std::string Lower(std::string_view s) {
-  std::string lower(s);
-  for (char& c : lower) {
-    if (c >= 'A' && c <= 'Z') c = char(c - 'A' + 'a');
-  }
-  return lower;
-}
-
 template <size_t N>
 const Symbol* Find(const std::array<Symbol, N>& table, std::string_view label) {
   for (const Symbol& symbol : table) {
@@ -121,7 +108,7 @@ Status Unknown(std::string_view label, PhoneSet set, std::string_view why = {}) 
 }
 
 Result<PhoneInfo> ClassifyArpabet(std::string_view label) {
-  std::string base = Lower(label);
+  std::string base = AsciiLower(label);
   int stress = -1;
   if (!base.empty() && base.back() >= '0' && base.back() <= '9') {
     stress = base.back() - '0';
@@ -254,7 +241,7 @@ const char* PhoneSetName(PhoneSet set) {
 }
 
 bool IsPauseLabel(std::string_view label) {
-  const std::string lower = Lower(Trim(label));
+  const std::string lower = AsciiLower(TrimLabel(label));
   if (std::find(kPauses.begin(), kPauses.end(), lower) != kPauses.end()) return true;
   // espeak-ng's pauses: _ then : or ! marks (_:, _!, _!!).
   return lower.size() > 1 && lower[0] == '_' && lower.find_first_not_of(":!", 1) == std::string::npos;
@@ -262,7 +249,7 @@ bool IsPauseLabel(std::string_view label) {
 
 Result<PhoneInfo> ClassifyPhone(std::string_view label, PhoneSet set) {
   if (IsPauseLabel(label)) return PhoneInfo{};
-  const std::string_view trimmed = Trim(label);
+  const std::string_view trimmed = TrimLabel(label);
   switch (set) {
     case PhoneSet::kArpabet: return ClassifyArpabet(trimmed);
     case PhoneSet::kXSampa: return ClassifyXSampa(trimmed);

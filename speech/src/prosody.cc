@@ -1,13 +1,13 @@
 #include "mimic/speech/prosody.h"
 
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <optional>
 #include <random>
 
 #include "mimic/speech/emotion.h"
+#include "text.h"
 
 namespace mimic::speech {
 namespace {
@@ -40,23 +40,15 @@ struct Piece {
   double range_scale = 1.0;
 };
 
-std::string Lower(std::string_view text) {
-  std::string lower(text);
-  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) {
-    return static_cast<char>(std::tolower(c));
-  });
-  return lower;
-}
-
 // The words a selector picks, or an error naming it.
 Result<std::vector<size_t>> SelectWords(const Utterance& utterance,
                                         const WordSelector& selector,
                                         std::string_view what) {
-  const std::string wanted = Lower(selector.word);
+  const std::string wanted = AsciiLower(selector.word);
   std::vector<size_t> chosen;
   int seen = 0;
   for (size_t w = 0; w < utterance.words.size(); ++w) {
-    if (Lower(utterance.words[w].text) != wanted) continue;
+    if (AsciiLower(utterance.words[w].text) != wanted) continue;
     ++seen;
     if (selector.occurrence == 0 || selector.occurrence == seen) chosen.push_back(w);
   }

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <initializer_list>
 
+#include "text.h"
+
 namespace mimic::speech {
 namespace {
 
@@ -19,20 +21,6 @@ std::string Seconds(double t) {
   return std::string(buffer, written.ptr) + " s";
 }
 std::string Span(double start, double end) { return "(" + Seconds(start) + " to " + Seconds(end) + ")"; }
-
-std::string Trimmed(std::string_view s) {
-  const size_t begin = s.find_first_not_of(" \t\r\n");
-  if (begin == std::string_view::npos) return {};
-  return std::string(s.substr(begin, s.find_last_not_of(" \t\r\n") - begin + 1));
-}
-
-std::string Lower(std::string_view s) {
-  std::string lower(s);
-  for (char& c : lower) {
-    if (c >= 'A' && c <= 'Z') c = char(c - 'A' + 'a');
-  }
-  return lower;
-}
 
 std::string TierRef(const TextGrid& grid, size_t index) {
   return "tier " + std::to_string(index + 1) + " \"" + grid.tiers[index].name + "\"";
@@ -69,7 +57,7 @@ Result<RoleTier> FindRoleTier(const TextGrid& grid,
       if (grid.tiers[t].name == requested) candidates.push_back(t);
       continue;
     }
-    const std::string name = Lower(grid.tiers[t].name);
+    const std::string name = AsciiLower(grid.tiers[t].name);
     for (std::string_view wanted : names) {
       // MFA names a speaker's tiers "<speaker> - words", "<speaker> - phones".
       if (name == wanted || name.ends_with(" - " + std::string(wanted))) {
@@ -220,7 +208,7 @@ Result<Utterance> BuildUtterance(const TextGrid& grid,
   const std::string phone_where = std::string(source) + ": " + TierRef(grid, phone_tier->index) + ": ";
   std::vector<std::string> labels;
   for (size_t i = 0; i < phone_intervals.intervals.size(); ++i) {
-    labels.push_back(Trimmed(phone_intervals.intervals[i].text));
+    labels.push_back(std::string(TrimLabel(phone_intervals.intervals[i].text)));
     if (IsPauseLabel(labels.back())) continue;
     const bool known =
         std::ranges::any_of(std::array{PhoneSet::kArpabet, PhoneSet::kXSampa, PhoneSet::kIpa},
@@ -252,7 +240,7 @@ Result<Utterance> BuildUtterance(const TextGrid& grid,
       Word word;
       word.start = interval.xmin;
       word.end = interval.xmax;
-      word.text = Trimmed(interval.text);
+      word.text = std::string(TrimLabel(interval.text));
       utterance.words.push_back(std::move(word));
     }
   }
@@ -264,7 +252,7 @@ Result<Utterance> BuildUtterance(const TextGrid& grid,
       Syllable syllable;
       syllable.start = interval.xmin;
       syllable.end = interval.xmax;
-      syllable.text = Trimmed(interval.text);
+      syllable.text = std::string(TrimLabel(interval.text));
       syllable.word = Containing(utterance.words, 0.5 * (interval.xmin + interval.xmax));
       utterance.syllables.push_back(syllable);
       label_stress.push_back(StressDigit(interval.text));
