@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <numbers>
 #include <string>
+#include <tuple>
 #include <vector>
 
 namespace mimic::speech {
@@ -156,27 +157,20 @@ class SincInterpolator {
     const double cos_step = std::cos(step), sin_step = std::sin(step);
     const double sin_phase = std::sin(kPi * phase);
     double result = 0.0;
-    double distance = phase, sign_sin = sin_phase;
-    double taper_cos = std::cos(phase * step), taper_sin = std::sin(phase * step);
-    for (long j = left; j > left - depth; --j) {
-      result += y[j] * sign_sin / (kPi * distance) * 0.5 * (1.0 + taper_cos);
-      distance += 1.0;
-      sign_sin = -sign_sin;
-      const double next_cos = taper_cos * cos_step - taper_sin * sin_step;
-      taper_sin = taper_sin * cos_step + taper_cos * sin_step;
-      taper_cos = next_cos;
-    }
-    distance = 1.0 - phase;
-    sign_sin = sin_phase;  // sin(pi (1 - phase)) = sin(pi phase)
-    taper_cos = std::cos(distance * step);
-    taper_sin = std::sin(distance * step);
-    for (long j = left + 1; j <= left + depth; ++j) {
-      result += y[j] * sign_sin / (kPi * distance) * 0.5 * (1.0 + taper_cos);
-      distance += 1.0;
-      sign_sin = -sign_sin;
-      const double next_cos = taper_cos * cos_step - taper_sin * sin_step;
-      taper_sin = taper_sin * cos_step + taper_cos * sin_step;
-      taper_cos = next_cos;
+    // Left of x the distances are phase, phase + 1, ...; right of it 1 - phase, 2 - phase, ...
+    // and sin(pi (1 - phase)) = sin(pi phase).
+    for (const auto& [first, direction, nearest] :
+         {std::tuple{left, -1L, phase}, std::tuple{left + 1, 1L, 1.0 - phase}}) {
+      double distance = nearest, sign_sin = sin_phase;
+      double taper_cos = std::cos(distance * step), taper_sin = std::sin(distance * step);
+      for (long k = 0, j = first; k < depth; ++k, j += direction) {
+        result += y[j] * sign_sin / (kPi * distance) * 0.5 * (1.0 + taper_cos);
+        distance += 1.0;
+        sign_sin = -sign_sin;
+        const double next_cos = taper_cos * cos_step - taper_sin * sin_step;
+        taper_sin = taper_sin * cos_step + taper_cos * sin_step;
+        taper_cos = next_cos;
+      }
     }
     return result;
   }
