@@ -2,6 +2,7 @@
 
 #include <alsa/asoundlib.h>
 
+#include <algorithm>
 #include <vector>
 
 namespace mimic::app {
@@ -80,10 +81,10 @@ Result<std::unique_ptr<AlsaDuplex>> AlsaDuplex::Open(const DuplexOptions& option
   }
   duplex->rate_hz_ = rate;
   duplex->period_frames_ = static_cast<unsigned>(period);
-  duplex->buffer_frames_ = static_cast<unsigned>(playback_buffer);
-  // Playback starts with a buffer of silence, so the first reads have room to land.
-  const std::vector<float> silence(period, 0.0f);
-  for (unsigned i = 0; i + 1 < options.periods; ++i) MIMIC_RETURN_IF_ERROR(duplex->Write(silence.data()));
+  // Playback runs this much ahead of capture: room for each period read to land in time.
+  const snd_pcm_uframes_t room = playback_buffer > period ? playback_buffer - period : 0;
+  duplex->silence_.assign(std::min<snd_pcm_uframes_t>(period * (options.periods - 1), room), 0.0f);
+  MIMIC_RETURN_IF_ERROR(duplex->Prime());
   if ((error = snd_pcm_start(d.capture)) < 0) {
     return IoError("audio input " + options.capture_device + ": starting: " + snd_strerror(error));
   }
@@ -93,7 +94,18 @@ Result<std::unique_ptr<AlsaDuplex>> AlsaDuplex::Open(const DuplexOptions& option
 AlsaDuplex::~AlsaDuplex() = default;
 
 double AlsaDuplex::device_latency_ms() const {
-  return 1e3 * static_cast<double>(period_frames_ + buffer_frames_) / rate_hz_;
+  return 1e3 * static_cast<double>(period_frames_ + silence_.size()) / rate_hz_;
+}
+
+Status AlsaDuplex::Prime() {
+  snd_pcm_uframes_t done = 0;
+  while (done < silence_.size()) {
+    const snd_pcm_sframes_t n =
+        snd_pcm_writei(devices_->playback, silence_.data() + done, silence_.size() - done);
+    if (n < 0) return IoError(std::string("audio output: priming: ") + snd_strerror(static_cast<int>(n)));
+    done += static_cast<snd_pcm_uframes_t>(n);
+  }
+  return Status::Ok();
 }
 
 Status AlsaDuplex::Read(float* period) {
@@ -120,6 +132,9 @@ Status AlsaDuplex::Write(const float* period) {
       ++xruns_;
       if (snd_pcm_recover(devices_->playback, static_cast<int>(n), 1) < 0)
         return IoError("audio output lost");
+      // Ahead of capture again by as much as at the start, or the latency stated would be wrong
+      // and the next period would underrun too.
+      MIMIC_RETURN_IF_ERROR(Prime());
       continue;
     }
     if (n < 0) return IoError(std::string("audio output: ") + snd_strerror(static_cast<int>(n)));

@@ -4,6 +4,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "mimic/core/status.h"
 
@@ -26,7 +27,7 @@ class AlsaDuplex {
 
   unsigned rate_hz() const { return rate_hz_; }
   unsigned period_frames() const { return period_frames_; }
-  // What the devices add as configured: one capture period and the playback buffer.
+  // What the devices add: one capture period and the playback queue kept ahead of it.
   double device_latency_ms() const;
   // One period each way; an overrun or underrun is recovered from and counted.
   Status Read(float* period);
@@ -35,11 +36,12 @@ class AlsaDuplex {
 
  private:
   AlsaDuplex() = default;
+  Status Prime();  // queues the silence that keeps playback ahead
   struct Devices;
   std::unique_ptr<Devices> devices_;
   unsigned rate_hz_ = 0;
   unsigned period_frames_ = 0;
-  unsigned buffer_frames_ = 0;
+  std::vector<float> silence_;
   int xruns_ = 0;
 };
 
