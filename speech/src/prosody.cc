@@ -345,6 +345,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
     override_db[o.phone] += o.gain_db;
   }
 
+  // The plain duration factor scales everything, inserted pauses and stutters too.
   const double global = options.duration_factor;
   // Without a segmentation the emotion's rate applies to the whole recording.
   const double outside = phone_count == 0 ? global * preset.duration : global;
@@ -402,7 +403,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
       change.emphasis = emphasis[w];
       if (pause_before[w] > 0.0) {
         pieces.push_back(silence(pause_before[w] * global));
-        change.stutter = pause_reason[w] + " " + FormatSeconds(pause_before[w]);
+        change.stutter = pause_reason[w] + " " + FormatSeconds(pause_before[w] * global);
       }
       const Word& word = utterance.words[w];
       if (stutter[w] && stutter[w]->kind == StutterKind::kRepeat) {
@@ -430,32 +431,32 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
             Piece weak = phone_piece(nucleus);
             weak.source_begin_s = middle - length / 2.0;
             weak.source_end_s = middle + length / 2.0;
-            weak.output_s = 0.08;
+            weak.output_s = 0.08 * global;
             weak.word = static_cast<int>(w);
             weak.syllable = -1;
             weak.pitch_st = rise_st;
             weak.gain_db = rise_db;
             pieces.push_back(weak);
           }
-          pieces.push_back(silence(options.repetition_gap_s));
+          pieces.push_back(silence(options.repetition_gap_s * global));
         }
         change.stutter +=
             (change.stutter.empty() ? "" : ", ") + std::string("repeat x") + std::to_string(units);
       } else if (stutter[w] && stutter[w]->kind == StutterKind::kBlock) {
-        pieces.push_back(silence(stutter[w]->seconds));
-        change.stutter +=
-            (change.stutter.empty() ? "" : ", ") + std::string("block ") + FormatSeconds(stutter[w]->seconds);
+        pieces.push_back(silence(stutter[w]->seconds * global));
+        change.stutter += (change.stutter.empty() ? "" : ", ") + std::string("block ") +
+                          FormatSeconds(stutter[w]->seconds * global);
       } else if (stutter[w] && stutter[w]->kind == StutterKind::kProlong &&
                  phone.info.phone_class == PhoneClass::kStop) {
         // A stop cannot be held as sound: the speaker holds the closure, a silent block.
-        pieces.push_back(silence(stutter[w]->seconds));
+        pieces.push_back(silence(stutter[w]->seconds * global));
         change.stutter += (change.stutter.empty() ? "" : ", ") + std::string("block ") +
-                          FormatSeconds(stutter[w]->seconds) + " (a stop cannot be prolonged)";
+                          FormatSeconds(stutter[w]->seconds * global) + " (a stop cannot be prolonged)";
       } else if (stutter[w] && stutter[w]->kind == StutterKind::kProlong) {
-        const bool held =
-            phone.info.phone_class != PhoneClass::kPause && stutter[w]->seconds > phone_piece(i).output_s;
+        const bool held = phone.info.phone_class != PhoneClass::kPause &&
+                          stutter[w]->seconds * global > phone_piece(i).output_s;
         change.stutter += (change.stutter.empty() ? "" : ", ") + std::string("prolong ") +
-                          FormatSeconds(stutter[w]->seconds) +
+                          FormatSeconds(stutter[w]->seconds * global) +
                           (held ? "" : " (no longer than the sound: unchanged)");
       }
       if (change.emphasis > 0.0 || !change.stutter.empty()) plan.changes.push_back(change);
@@ -463,7 +464,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
     Piece piece = phone_piece(i);
     if (starts_word && stutter[w] && stutter[w]->kind == StutterKind::kProlong &&
         phone.info.phone_class != PhoneClass::kStop && phone.info.phone_class != PhoneClass::kPause &&
-        stutter[w]->seconds > piece.output_s) {
+        stutter[w]->seconds * global > piece.output_s) {
       // The held sound rises in pitch and loudness as it goes on, by as much as a repetition's
       // unit: in steps the pitch transition smooths.
       constexpr int kSteps = 4;
@@ -472,7 +473,7 @@ Result<ProsodyPlan> PlanProsody(const Utterance& utterance,
         Piece held = piece;
         held.source_begin_s = piece.source_begin_s + k * source_step;
         held.source_end_s = held.source_begin_s + source_step;
-        held.output_s = stutter[w]->seconds / kSteps;
+        held.output_s = stutter[w]->seconds * global / kSteps;
         held.pitch_st += options.repetition_rise_st * k / (kSteps - 1);
         held.gain_db += options.repetition_rise_db * k / (kSteps - 1);
         pieces.push_back(held);

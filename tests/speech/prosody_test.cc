@@ -179,6 +179,22 @@ TEST(Prosody, ProlongationHoldsTheFirstSoundAndBlocksAreSilent) {
   EXPECT_NEAR(plan->manipulation.time_map.duration_s(), 1.1 + 0.4 + (0.8 - 0.12), 1e-9);
 }
 
+TEST(Prosody, TheDurationFactorScalesStuttersAndPausesToo) {
+  ProsodyOptions once;
+  once.emotion = "sadness";
+  once.stutters = {{{"baby", 0}, StutterKind::kRepeat, 2, 0.0}, {{"saw", 0}, StutterKind::kProlong, 0, 0.5}};
+  ProsodyOptions twice = once;
+  twice.duration_factor = 2.0;
+  const Result<ProsodyPlan> a = PlanProsody(BabySaw(), 1.1, once);
+  const Result<ProsodyPlan> b = PlanProsody(BabySaw(), 1.1, twice);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_NEAR(b->manipulation.time_map.duration_s(), 2.0 * a->manipulation.time_map.duration_s(), 1e-9);
+  ASSERT_EQ(a->output.phones.size(), b->output.phones.size());
+  for (size_t i = 0; i < a->output.phones.size(); ++i) {
+    EXPECT_NEAR(b->output.phones[i].end, 2.0 * a->output.phones[i].end, 1e-9) << i;
+  }
+}
+
 TEST(Prosody, FluencyStuttersOnItsOwnTheSameWayForASeed) {
   ProsodyOptions options;
   options.fluency = 0.0;

@@ -56,7 +56,7 @@ struct ProsodyOptions {
   // 1 is fluent; below it words stutter on their own, more and longer the lower it goes.
   double fluency = 1.0;
   // Plain global changes, on top of the rest: f0 level and range factors, a duration factor on
-  // every segment, a gain.
+  // everything (segments, pauses and stutters), a gain.
   double pitch_factor = 1.0;
   double range_factor = 1.0;
   double duration_factor = 1.0;
