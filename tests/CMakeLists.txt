@@ -50,14 +50,14 @@ add_dependencies(app_test mimic)
 # The live appliance over loopback UDP: its threads also run under TSan in CI.
 mimic_add_test(live_test
   SOURCES app/live_test.cc
-  DEPS mimic_app_render mimic::capture mimic_test_support nlohmann_json::nlohmann_json)
+  DEPS mimic_app_render mimic::capture mimic::speech mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(live_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets"
   MIMIC_BINARY="$<TARGET_FILE:mimic>")
 add_dependencies(live_test mimic)
 
 mimic_add_test(face_test
   SOURCES face/obj_mesh_test.cc face/face_mesh_test.cc face/jaw_test.cc face/eyes_test.cc
-    face/rig_test.cc face/rig_targets_test.cc face/animation_test.cc face/gltf_test.cc
+    face/rig_test.cc face/rig_targets_test.cc face/animation_test.cc face/gltf_test.cc face/speech_animation_test.cc
   DEPS mimic::face mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(face_test PRIVATE MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 

@@ -68,14 +68,7 @@ Status ApplyMuscleSettings(const std::string& settings,
     if (parsed.ec != std::errc() || parsed.ptr != end || !(value >= 0.0f && value <= 1.0f)) {
       return InvalidArgument("'" + item + "': the value must be a number within [0, 1]");
     }
-    std::vector<uint32_t> muscles;
-    if (auto m = rig.FindMuscle(name)) {
-      muscles.push_back(*m);
-    } else {
-      for (const char* side : {"_l", "_r"}) {
-        if (auto sided = rig.FindMuscle(name + side)) muscles.push_back(*sided);
-      }
-    }
+    const std::vector<uint32_t> muscles = rig.FindMuscles(name);
     if (muscles.empty()) {
       std::string known;
       for (const auto& m : rig.muscles()) known += (known.empty() ? "" : ", ") + m.name;

@@ -250,6 +250,15 @@ std::optional<uint32_t> FaceRig::FindMuscle(std::string_view name) const {
   return std::nullopt;
 }
 
+std::vector<uint32_t> FaceRig::FindMuscles(std::string_view name) const {
+  if (auto m = FindMuscle(name)) return {*m};
+  std::vector<uint32_t> sides;
+  for (const char* side : {"_l", "_r"}) {
+    if (auto sided = FindMuscle(std::string(name) + side)) sides.push_back(*sided);
+  }
+  return sides;
+}
+
 float FaceRig::LipLineY(float x_mm) const {
   const auto& line = definition_.lips.line_xy_mm;
   const float x = std::clamp(x_mm, line.front().x(), line.back().x());

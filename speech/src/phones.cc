@@ -219,6 +219,153 @@ Result<PhoneInfo> ClassifyIpa(std::string_view label) {
   return Unknown(label, PhoneSet::kIpa);
 }
 
+struct VisemeOf {
+  std::string_view symbol;
+  std::string_view viseme;
+};
+
+// Lower case, stress removed. The report's visemes: /A/ as in "cat", /Ah/ "cut", /Aah/ "father",
+// /E-K/ the spread front vowels and the velars, /Oh/ "go", /Ooh-Q/ "who" and /w/.
+constexpr std::array kArpabetVisemes = {
+    VisemeOf{"aa", "Aah"},  VisemeOf{"ae", "A"},      VisemeOf{"ah", "Ah"},      VisemeOf{"ao", "Oh"},
+    VisemeOf{"aw", "Aah"},  VisemeOf{"ax", "Ah"},     VisemeOf{"axr", "R"},      VisemeOf{"ax-h", "Ah"},
+    VisemeOf{"ay", "Aah"},  VisemeOf{"eh", "E-K"},    VisemeOf{"er", "R"},       VisemeOf{"ey", "E-K"},
+    VisemeOf{"ih", "E-K"},  VisemeOf{"ix", "E-K"},    VisemeOf{"iy", "E-K"},     VisemeOf{"ow", "Oh"},
+    VisemeOf{"oy", "Oh"},   VisemeOf{"uh", "Ooh-Q"},  VisemeOf{"uw", "Ooh-Q"},   VisemeOf{"ux", "Ooh-Q"},
+    VisemeOf{"el", "L-N"},  VisemeOf{"em", "B-M-P"},  VisemeOf{"en", "L-N"},     VisemeOf{"eng", "E-K"},
+    VisemeOf{"b", "B-M-P"}, VisemeOf{"d", "D-T"},     VisemeOf{"g", "E-K"},      VisemeOf{"p", "B-M-P"},
+    VisemeOf{"t", "D-T"},   VisemeOf{"k", "E-K"},     VisemeOf{"ch", "Ch-J-Sh"}, VisemeOf{"jh", "Ch-J-Sh"},
+    VisemeOf{"dx", "D-T"},  VisemeOf{"q", ""},        VisemeOf{"bcl", "B-M-P"},  VisemeOf{"dcl", "D-T"},
+    VisemeOf{"gcl", "E-K"}, VisemeOf{"pcl", "B-M-P"}, VisemeOf{"tcl", "D-T"},    VisemeOf{"kcl", "E-K"},
+    VisemeOf{"f", "F-V"},   VisemeOf{"v", "F-V"},     VisemeOf{"th", "Th"},      VisemeOf{"dh", "Th"},
+    VisemeOf{"s", "S"},     VisemeOf{"z", "S"},       VisemeOf{"sh", "Ch-J-Sh"}, VisemeOf{"zh", "Ch-J-Sh"},
+    VisemeOf{"hh", ""},     VisemeOf{"hv", ""},       VisemeOf{"m", "B-M-P"},    VisemeOf{"n", "L-N"},
+    VisemeOf{"ng", "E-K"},  VisemeOf{"nx", "L-N"},    VisemeOf{"l", "L-N"},      VisemeOf{"r", "R"},
+    VisemeOf{"w", "Ooh-Q"}, VisemeOf{"wh", "Ooh-Q"},  VisemeOf{"y", "E-K"},
+};
+
+// X-SAMPA consonants by place: lips, lip and teeth, teeth, alveolar ridge, palate, velum and back.
+constexpr std::array kXSampaConsonantVisemes = {
+    VisemeOf{"p", "B-M-P"},    VisemeOf{"b", "B-M-P"},     VisemeOf{"m", "B-M-P"},
+    VisemeOf{"B", "B-M-P"},    VisemeOf{"p\\", "B-M-P"},   VisemeOf{"pf", "B-M-P"},
+    VisemeOf{"f", "F-V"},      VisemeOf{"v", "F-V"},       VisemeOf{"F", "F-V"},
+    VisemeOf{"P", "F-V"},      VisemeOf{"v\\", "F-V"},     VisemeOf{"T", "Th"},
+    VisemeOf{"D", "Th"},       VisemeOf{"t", "D-T"},       VisemeOf{"d", "D-T"},
+    VisemeOf{"t`", "D-T"},     VisemeOf{"d`", "D-T"},      VisemeOf{"4", "D-T"},
+    VisemeOf{"*", "D-T"},      VisemeOf{"t#", "D-T"},      VisemeOf{"d#", "D-T"},
+    VisemeOf{"s", "S"},        VisemeOf{"z", "S"},         VisemeOf{"ts", "S"},
+    VisemeOf{"dz", "S"},       VisemeOf{"s\\", "S"},       VisemeOf{"z\\", "S"},
+    VisemeOf{"tS", "Ch-J-Sh"}, VisemeOf{"dZ", "Ch-J-Sh"},  VisemeOf{"S", "Ch-J-Sh"},
+    VisemeOf{"Z", "Ch-J-Sh"},  VisemeOf{"s`", "Ch-J-Sh"},  VisemeOf{"z`", "Ch-J-Sh"},
+    VisemeOf{"C", "Ch-J-Sh"},  VisemeOf{"j\\", "Ch-J-Sh"}, VisemeOf{"n", "L-N"},
+    VisemeOf{"n`", "L-N"},     VisemeOf{"J", "L-N"},       VisemeOf{"l", "L-N"},
+    VisemeOf{"l`", "L-N"},     VisemeOf{"L", "L-N"},       VisemeOf{"L\\", "L-N"},
+    VisemeOf{"5", "L-N"},      VisemeOf{"K", "L-N"},       VisemeOf{"K\\", "L-N"},
+    VisemeOf{"r", "R"},        VisemeOf{"r\\", "R"},       VisemeOf{"r\\`", "R"},
+    VisemeOf{"r-", "R"},       VisemeOf{"r`", "R"},        VisemeOf{"R", "R"},
+    VisemeOf{"w", "Ooh-Q"},    VisemeOf{"W", "Ooh-Q"},     VisemeOf{"H", "Ooh-Q"},
+    VisemeOf{"j", "E-K"},      VisemeOf{"c", "E-K"},       VisemeOf{"J\\", "E-K"},
+    VisemeOf{"k", "E-K"},      VisemeOf{"g", "E-K"},       VisemeOf{"q", "E-K"},
+    VisemeOf{"G\\", "E-K"},    VisemeOf{"N", "E-K"},       VisemeOf{"N\\", "E-K"},
+    VisemeOf{"x", "E-K"},      VisemeOf{"X", "E-K"},       VisemeOf{"x\\", "E-K"},
+    VisemeOf{"G", "E-K"},      VisemeOf{"M\\", "E-K"},     VisemeOf{"X\\", "E-K"},
+    VisemeOf{"?\\", ""},       VisemeOf{"h", ""},          VisemeOf{"h\\", ""},
+    VisemeOf{"?", ""},
+};
+// X-SAMPA and IPA vowels by their first letter, in the same order: front spread, front rounded,
+// central and back rounded, open front, open back, mid back rounded, and the central mid ones.
+constexpr std::string_view kXSampaVowelLetters =
+    "iIeE1M"
+    "yY29"
+    "u}U"
+    "{"
+    "aA&"
+    "oOQ0"
+    "@83V67";
+constexpr std::u32string_view kIpaVowelLetters =
+    U"iɪeɛɨɯ"
+    U"yʏøœ"
+    U"uʉʊ"
+    U"æ"
+    U"aɑɶ"
+    U"oɔɒ"
+    U"əɘɜʌɐɤ";
+constexpr std::array<std::string_view, 7> kVowelGroupVisemes = {
+    "E-K", "Ooh-Q", "Ooh-Q", "A", "Aah", "Oh", "Ah"};
+constexpr std::array<size_t, 7> kVowelGroupEnds = {6, 10, 13, 14, 17, 21, 27};
+
+std::string_view VowelGroupViseme(size_t letter_index) {
+  size_t group = 0;
+  while (letter_index >= kVowelGroupEnds[group]) ++group;
+  return kVowelGroupVisemes[group];
+}
+
+// IPA consonants by their first code point, affricates by their second (tʃ, ts).
+constexpr std::array<std::pair<std::u32string_view, std::string_view>, 9> kIpaConsonantVisemes = {{
+    {U"pbmɓʙɸβɱ", "B-M-P"},
+    {U"fvʋ", "F-V"},
+    {U"θð", "Th"},
+    {U"tdɾʈɖⱱɗ", "D-T"},
+    {U"szɕʑ", "S"},
+    {U"ʃʒʂʐçʝ", "Ch-J-Sh"},
+    {U"nɳɲlɭʎɫɬɮɺ", "L-N"},
+    {U"rɹɻɽʀʁ", "R"},
+    {U"wʍɥ", "Ooh-Q"},
+}};
+constexpr std::u32string_view kIpaBack = U"kɡgqɢŋɴxɣχʟɰjcɟɠʛħʕɧ";
+constexpr std::u32string_view kIpaNoShape = U"hɦʔʡʜʢ";
+
+template <size_t N>
+std::optional<std::string_view> FindViseme(const std::array<VisemeOf, N>& table, std::string_view symbol) {
+  for (const VisemeOf& entry : table) {
+    if (entry.symbol == symbol) return entry.viseme;
+  }
+  return std::nullopt;
+}
+
+std::string_view XSampaViseme(std::string_view label) {
+  std::string_view base = label;
+  if (!base.empty() && std::string_view("'\",%").find(base.front()) != std::string_view::npos)
+    base.remove_prefix(1);
+  base = base.substr(0, base.find('_', 1));
+  while (base.size() > 1 && base.back() == ':') base.remove_suffix(1);
+  if (auto viseme = FindViseme(kXSampaConsonantVisemes, base)) return *viseme;
+  if (base.size() >= 2 && (base.back() == '=' || base.back() == '-')) {
+    if (auto viseme = FindViseme(kXSampaConsonantVisemes, base.substr(0, base.size() - 1))) return *viseme;
+  }
+  if (base.find('`') != std::string_view::npos) return "R";
+  if (base == "@L") return "L-N";
+  return VowelGroupViseme(kXSampaVowelLetters.find(base.front()));
+}
+
+std::string_view IpaViseme(std::string_view label) {
+  std::u32string base;
+  bool rhotic = false;
+  const std::u32string code_points = DecodeUtf8(label).value_or(U"");
+  for (const char32_t c : code_points) {
+    if (c == U'˞') rhotic = true;
+    if (c == U'ˈ' || c == U'ˌ' || (c >= 0x0300 && c <= 0x036F) || (c >= 0x02B0 && c <= 0x02FF) || c == U'ⁿ' ||
+        c == U':') {
+      continue;
+    }
+    base += c;
+  }
+  const char32_t first = base.front();
+  if (const size_t vowel = kIpaVowelLetters.find(first); vowel != std::u32string_view::npos) {
+    return rhotic ? "R" : VowelGroupViseme(vowel);
+  }
+  if (first == U'ɚ' || first == U'ɝ') return "R";
+  if (first == U'ᵻ') return "E-K";
+  if (first == U'ᵿ') return "Ooh-Q";
+  // An affricate shows its release: tʃ dʒ as /Ch-J-Sh/, ts dz as /S/; pf keeps its closure.
+  const char32_t shape = base.size() == 2 && first != U'p' ? base[1] : first;
+  for (const auto& [letters, viseme] : kIpaConsonantVisemes) {
+    if (In(letters, shape)) return viseme;
+  }
+  if (In(kIpaBack, shape)) return "E-K";
+  if (In(kIpaNoShape, shape)) return "";
+  return "E-K";
+}
 }  // namespace
 
 const char* PhoneClassName(PhoneClass phone_class) {
@@ -286,6 +433,23 @@ Result<PhoneSet> DetectPhoneSet(const std::vector<std::string>& labels) {
                std::to_string(first_rejected[s] + 1) + " '" + labels[first_rejected[s]] + "'";
   }
   return NotFound(message);
+}
+
+Result<std::string_view> VisemeOfPhone(std::string_view label, PhoneSet set) {
+  auto info = ClassifyPhone(label, set);
+  if (!info.ok()) return info.status();
+  if (info->phone_class == PhoneClass::kPause) return std::string_view("rest");
+  const std::string_view trimmed = TrimLabel(label);
+  switch (set) {
+    case PhoneSet::kArpabet: {
+      std::string base = AsciiLower(trimmed);
+      if (base.back() >= '0' && base.back() <= '9') base.pop_back();
+      return *FindViseme(kArpabetVisemes, base);
+    }
+    case PhoneSet::kXSampa: return XSampaViseme(trimmed);
+    case PhoneSet::kIpa: return IpaViseme(trimmed);
+  }
+  return std::string_view("rest");
 }
 
 }  // namespace mimic::speech

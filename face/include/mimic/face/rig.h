@@ -90,6 +90,9 @@ class FaceRig {
   const std::vector<SkinAttachment>& skin_attachments() const { return skin_; }
   const Eyeball& eyeball(MuscleSide side) const { return side == MuscleSide::kRight ? eyes_[1] : eyes_[0]; }
   std::optional<uint32_t> FindMuscle(std::string_view name) const;
+  // The muscle of that name, or both sides of a paired muscle named without its side
+  // ("zygomatic_major"); empty when the rig has neither.
+  std::vector<uint32_t> FindMuscles(std::string_view name) const;
   LipSide LipSideOf(const Eigen::Vector3f& rest_point_mm) const;
   // Height of the lip line at `x_mm` (clamped to its ends).
   float LipLineY(float x_mm) const;

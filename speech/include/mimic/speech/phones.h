@@ -35,6 +35,11 @@ bool IsPauseLabel(std::string_view label);
 // (el, n̩, n-, l=) are vowels: they are the syllable's nucleus. An unknown label is an error naming it.
 Result<PhoneInfo> ClassifyPhone(std::string_view label, PhoneSet set);
 
+// The report's viseme (/A/ ... /Th/, spelt as face::kVisemes spells them) a phone shows: "rest" for a
+// pause, "" for a phone with no mouth shape of its own (h, the glottal stop), which takes its
+// neighbours'. Diphthongs show their first vowel; rhotic vowels are /R/. Errors as ClassifyPhone's.
+Result<std::string_view> VisemeOfPhone(std::string_view label, PhoneSet set);
+
 // Which set a tier's labels are in: the one that classifies all non-pause labels (ARPAbet wins a tie,
 // then X-SAMPA). Errors name the first label (1-based index and text) no set knows, or, when the
 // labels mix sets, the first label each set rejects.
