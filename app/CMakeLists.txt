@@ -15,12 +15,15 @@ add_library(mimic_app_render
   src/face_render.cc
   src/video_sink.cc
   src/retarget_render.cc
-  src/live_pipeline.cc)
+  src/visual_speech.cc
+  src/live_pipeline.cc
+  src/audio_capture.cc
+  src/alsa_duplex.cc)
 target_include_directories(mimic_app_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(mimic_app_render PRIVATE ${MIMIC_WARNING_FLAGS})
 target_compile_definitions(mimic_app_render PRIVATE MIMIC_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
-target_link_libraries(mimic_app_render PUBLIC mimic::app mimic::retarget mimic::face mimic::viewer mimic::core
-  PRIVATE nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(mimic_app_render PUBLIC mimic::app mimic::retarget mimic::face mimic::viewer mimic::speech mimic::core
+  PRIVATE nlohmann_json::nlohmann_json Threads::Threads ALSA::ALSA)
 
 add_executable(mimic
   src/main.cc
@@ -37,12 +40,12 @@ add_executable(mimic
   src/export_command.cc
   src/take_inputs.cc
   src/solve_command.cc
+  src/poses_command.cc
   src/live_command.cc
   src/replay_command.cc
   src/calib_command.cc
   src/speak_command.cc
-  src/feedback_command.cc
-  src/alsa_duplex.cc)
+  src/feedback_command.cc)
 target_compile_options(mimic PRIVATE ${MIMIC_WARNING_FLAGS})
 target_link_libraries(mimic PRIVATE mimic_app_render mimic::app mimic::speech mimic::tracking mimic::capture mimic::face mimic::viewer CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads ALSA::ALSA)
 install(TARGETS mimic RUNTIME DESTINATION bin)

@@ -41,8 +41,8 @@ mimic_add_test(cameras_test
   DEPS mimic::capture mimic_test_support)
 
 mimic_add_test(app_test
-  SOURCES app/cli_test.cc
-  DEPS mimic::capture mimic::viewer mimic::speech mimic_test_support nlohmann_json::nlohmann_json)
+  SOURCES app/cli_test.cc app/visual_speech_test.cc
+  DEPS mimic_app_render mimic::capture mimic::viewer mimic::speech mimic_test_support nlohmann_json::nlohmann_json)
 target_compile_definitions(app_test PRIVATE MIMIC_BINARY="$<TARGET_FILE:mimic>"
   MIMIC_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 add_dependencies(app_test mimic)

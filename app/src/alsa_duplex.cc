@@ -1,7 +1,5 @@
 #include "alsa_duplex.h"
 
-#include <alsa/asoundlib.h>
-
 #include <algorithm>
 #include <vector>
 
@@ -16,13 +14,11 @@ struct AlsaDuplex::Devices {
   }
 };
 
-namespace {
-
-Status Configure(snd_pcm_t* pcm,
-                 const std::string& name,
-                 unsigned* rate,
-                 snd_pcm_uframes_t* period,
-                 snd_pcm_uframes_t* buffer) {
+Status ConfigureMonoFloat(snd_pcm_t* pcm,
+                          const std::string& name,
+                          unsigned* rate,
+                          snd_pcm_uframes_t* period,
+                          snd_pcm_uframes_t* buffer) {
   snd_pcm_hw_params_t* params = nullptr;
   snd_pcm_hw_params_alloca(&params);
   auto fail = [&](const char* what, int error) {
@@ -47,8 +43,6 @@ Status Configure(snd_pcm_t* pcm,
   return Status::Ok();
 }
 
-}  // namespace
-
 Result<std::unique_ptr<AlsaDuplex>> AlsaDuplex::Open(const DuplexOptions& options) {
   if (options.period_frames < 16 || options.period_frames > 8192 || options.periods < 2 ||
       options.periods > 16) {
@@ -69,11 +63,11 @@ Result<std::unique_ptr<AlsaDuplex>> AlsaDuplex::Open(const DuplexOptions& option
   }
   unsigned rate = options.rate_hz;
   snd_pcm_uframes_t period = options.period_frames, buffer = options.period_frames * options.periods;
-  MIMIC_RETURN_IF_ERROR(Configure(d.capture, options.capture_device, &rate, &period, &buffer));
+  MIMIC_RETURN_IF_ERROR(ConfigureMonoFloat(d.capture, options.capture_device, &rate, &period, &buffer));
   unsigned playback_rate = rate;
   snd_pcm_uframes_t playback_period = period, playback_buffer = buffer;
-  MIMIC_RETURN_IF_ERROR(
-      Configure(d.playback, options.playback_device, &playback_rate, &playback_period, &playback_buffer));
+  MIMIC_RETURN_IF_ERROR(ConfigureMonoFloat(
+      d.playback, options.playback_device, &playback_rate, &playback_period, &playback_buffer));
   if (playback_rate != rate || playback_period != period) {
     return Unsupported("audio: input and output settle on different rates or periods (" +
                        std::to_string(rate) + " Hz / " + std::to_string(period) + " frames against " +

@@ -2,6 +2,8 @@
 // auditory feedback needs to hear the speaker and answer within a few milliseconds.
 #pragma once
 
+#include <alsa/asoundlib.h>
+
 #include <memory>
 #include <string>
 #include <vector>
@@ -9,6 +11,14 @@
 #include "mimic/core/status.h"
 
 namespace mimic::app {
+
+// Sets `pcm` (called `name` in errors) to interleaved mono 32-bit float at about *rate, in periods
+// of about *period frames and a buffer of about *buffer; each returns what the device settled on.
+Status ConfigureMonoFloat(snd_pcm_t* pcm,
+                          const std::string& name,
+                          unsigned* rate,
+                          snd_pcm_uframes_t* period,
+                          snd_pcm_uframes_t* buffer);
 
 struct DuplexOptions {
   std::string capture_device = "default";

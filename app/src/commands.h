@@ -28,6 +28,7 @@ void AddTemplateCommand(CLI::App& cli, int* exit_code);
 void AddRetargetCommand(CLI::App& cli, int* exit_code);
 void AddExportCommand(CLI::App& cli, int* exit_code);
 void AddSolveCommand(CLI::App& cli, int* exit_code);
+void AddPosesCommand(CLI::App& cli, int* exit_code);
 void AddMarkerSetCommand(CLI::App& cli, int* exit_code);
 void AddLiveCommand(CLI::App& cli, int* exit_code);
 void AddReplayCommand(CLI::App& cli, int* exit_code);

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <thread>
 
+#include "audio_capture.h"
 #include "commands.h"
 #include "face_render.h"
 #include "mimic/app/live_pipeline.h"
@@ -167,6 +168,11 @@ Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* fac
     return InvalidArgument("--markerset needs --template: the marker set names the template's labels");
   }
   options.record_dir = args.record_dir;
+  if (!args.audio_in.empty()) {
+    options.open_audio = [spec = args.audio_in, rate_hz = args.audio_rate_hz] {
+      return OpenAudioCapture(spec, rate_hz);
+    };
+  }
   if (!args.restream.empty()) {
     auto restream = capture::UdpEndpoint::Parse(args.restream);
     if (!restream.ok()) return restream.status();
@@ -218,12 +224,22 @@ struct FaceView {
 std::string HealthLine(const LivePipeline& pipeline, double t_s) {
   const LiveCounters& c = pipeline.counters();
   const LatencySummary latency = pipeline.Latencies();
-  char text[512];
+  char audio[96] = "";
+  if (c.audio_failed.load()) {
+    std::snprintf(audio, sizeof audio, "  AUDIO FAILED");
+  } else if (c.audio_rate_hz.load() > 0) {
+    std::snprintf(audio,
+                  sizeof audio,
+                  "  audio %.1fs overruns %lld",
+                  double(c.audio_samples.load()) / double(c.audio_rate_hz.load()),
+                  (long long)c.audio_overruns.load());
+  }
+  char text[640];
   std::snprintf(
       text,
       sizeof text,
       "live  t=%6.1fs  fps %6.1f  frames %lld  markers %lld seen / %lld labeled  never came %lld  dropped "
-      "%lld  late %lld  ready p50 %.3f p99 %.3f ms  shown p99 %.1f ms%s",
+      "%lld  late %lld  ready p50 %.3f p99 %.3f ms  shown p99 %.1f ms%s%s",
       t_s,
       pipeline.frames_per_second(),
       (long long)c.frames.load(),
@@ -235,7 +251,8 @@ std::string HealthLine(const LivePipeline& pipeline, double t_s) {
       latency.ready.p50_ms,
       latency.ready.p99_ms,
       latency.shown.p99_ms,
-      c.recording.load() ? "  REC" : (c.recording_failed.load() ? "  RECORDING FAILED" : ""));
+      c.recording.load() ? "  REC" : (c.recording_failed.load() ? "  RECORDING FAILED" : ""),
+      audio);
   return text;
 }
 
@@ -412,13 +429,10 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
 
   const Status stopped = pipeline.Stop();
   std::cout << "total " << HealthLine(pipeline, elapsed_s()) << "\n";
-  if (!args.record_dir.empty()) {
-    if (stopped.ok()) {
-      std::cout << "recorded " << args.record_dir << ": " << pipeline.recording_text() << "\n";
-    } else {
-      exit_code = fail(stopped);
-    }
-  }
+  // What was recorded is reported even when part of it (the audio) failed.
+  if (const std::string recorded = pipeline.recording_text(); !recorded.empty())
+    std::cout << "recorded " << args.record_dir << ": " << recorded << "\n";
+  if (!stopped.ok()) exit_code = fail(stopped);
   if (!args.stats_path.empty()) {
     std::ofstream stats(args.stats_path);
     stats << pipeline.ToJson() << "\n";
@@ -461,6 +475,14 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
                   "Learn the cameras' reflection mask from this much empty scene before starting");
   cmd->add_option(
       "--record", args.record_dir, "Record the session (raw stream and labeled) into this new folder");
+  cmd->add_option("--audio-in",
+                  args.audio_in,
+                  "Record the performer's voice beside the markers (audio.wav in the --record folder): an "
+                  "ALSA capture device (default, hw:1,0, plughw:1,0), or file:PATH.wav, a file played in "
+                  "real time as a device would deliver it (for tests and machines without a microphone)");
+  cmd->add_option("--audio-rate", args.audio_rate_hz, "Sample rate of --audio-in, Hz (mono)")
+      ->capture_default_str()
+      ->check(CLI::Range(8000u, 384000u));
   cmd->add_option(
       "--restream", args.restream, "Send the labeled markers and the head on as NatNet 3.0: udp://HOST:PORT");
   cmd->add_option(
@@ -492,7 +514,8 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
 }
 
 void AddRecoverCommand(CLI::App& cli, int* exit_code) {
-  auto* cmd = cli.add_subcommand("recover", "Rebuild a session's raw.c3d and labeled.c3d from its journals");
+  auto* cmd = cli.add_subcommand("recover",
+                                 "Rebuild a session's raw.c3d, labeled.c3d and audio.wav from its journals");
   static std::string dir;
   cmd->add_option("DIR", dir, "The session folder (mimic live --record DIR)")->required();
   cmd->callback([exit_code] {
@@ -506,6 +529,10 @@ void AddRecoverCommand(CLI::App& cli, int* exit_code) {
     });
     if (!report.ok()) return FailureReporter("mimic recover", exit_code)(report.status());
     std::cout << "recovered " << dir << ": " << report->ToText() << "\n";
+    if (!std::filesystem::exists(std::filesystem::path(dir) / kAudioJournalName)) return;
+    auto audio = WriteSessionAudio(dir);
+    if (!audio.ok()) return FailureReporter("mimic recover", exit_code)(audio.status());
+    std::cout << "recovered " << dir << ": " << audio->ToText() << "\n";
   });
 }
 

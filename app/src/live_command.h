@@ -34,6 +34,9 @@ struct LiveArgs {
   int exposure_us = -1;  // -1: the camera's own
   int gain = -1;
   double mask_seconds = 0.0;  // learn the reflection mask from this much empty scene first
+  // The performer's voice, recorded beside the markers: an ALSA device or file:PATH; empty: none.
+  std::string audio_in;
+  unsigned audio_rate_hz = 48000;
 };
 
 // Runs the live appliance until `duration_s`, an interrupt, the window closing or `finished`

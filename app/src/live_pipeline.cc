@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "audio_capture.h"
 #include "mimic/app/frame_sequence.h"
 #include "mimic/app/session_recording.h"
 #include "mimic/capture/natnet_server.h"
@@ -36,6 +37,10 @@ constexpr size_t kRecordSlots = 8192;  // 68 s at 120 Hz, 8 s at 1 kHz
 constexpr int64_t kMaxQueueWaitNs = 25'000'000;
 // How much history the delay line holds at most, in frames.
 constexpr size_t kMaxDelayFrames = 4096;
+// The audio recorder's queue, in seconds of periods: like the markers', it rides out a slow disk.
+constexpr size_t kAudioRecordSeconds = 10;
+// How long the audio thread waits for a period before it looks whether to stop.
+constexpr int kAudioWaitMs = 50;
 
 // A decoded frame on its way to processing.
 struct StreamFrame {
@@ -47,6 +52,14 @@ struct StreamFrame {
 struct LabeledRecord {
   LabeledFrame frame;
   double timestamp_s = 0.0;
+};
+
+// A captured period on its way to the recorder.
+struct AudioPeriod {
+  std::vector<float> samples;  // period_frames long; the first `frames` hold audio
+  size_t frames = 0;
+  int64_t start_ns = 0;                   // steady clock, the first sample
+  int64_t lost_frames = 0, overruns = 0;  // lost just before this period
 };
 
 // What a camera session's raw journal holds: NatNet 3.0 frames (labeled-marker list with residuals).
@@ -84,6 +97,8 @@ Status LiveOptions::Validate() const {
     return InvalidArgument("live: a template needs the face rig to drive");
   if (!(delay_ms >= 0.0) || delay_ms > 10'000.0) return InvalidArgument("live: delay_ms must be 0 to 10000");
   if (process_queue_frames < 2) return InvalidArgument("live: process_queue_frames must be >= 2");
+  if (open_audio && record_dir.empty())
+    return InvalidArgument("live: the audio input is recorded beside the markers: give --record DIR");
   MIMIC_RETURN_IF_ERROR(tracking.Validate());
   return retarget.Validate();
 }
@@ -105,12 +120,15 @@ struct LivePipeline::Impl {
   std::unique_ptr<SpscRing<LabeledRecord>> labeled_ring;
   std::unique_ptr<TripleBuffer<ShownFrame>> shown;
   std::optional<SessionRecorder> recorder;
+  std::unique_ptr<AudioCapture> audio;
+  std::unique_ptr<SpscRing<AudioPeriod>> audio_ring;
 
   std::atomic<bool> stop{false};
   // Bumped with every frame queued for processing: the processing thread sleeps on it.
   std::atomic<uint32_t> process_wake{0};
-  std::atomic<bool> receive_done{false}, process_done{false};
-  std::jthread receive_thread, process_thread, record_thread;
+  std::atomic<bool> receive_done{false}, process_done{false}, audio_done{true};
+  std::atomic<bool> audio_ended{false};  // the input (a file) played out
+  std::jthread receive_thread, process_thread, record_thread, audio_thread;
   bool started = false, stopped = false;
 
   LatencyHistogram tracked_latency, ready_latency, shown_latency, vmc_latency;
@@ -120,6 +138,7 @@ struct LivePipeline::Impl {
 
   mutable std::mutex text_mutex;  // guards what follows, written rarely
   std::string record_error, receive_error, recording_report;
+  Status audio_failure;  // why the audio input is not being recorded
   // The client's state as the receive thread last published it (once a second and on news).
   std::string listening, last_sender = "none yet", bitstream;
   std::vector<std::string> diagnosis;  // when frames stopped coming, or cameras that are not streaming
@@ -153,6 +172,8 @@ struct LivePipeline::Impl {
   void PublishClientStatus(const LiveCounters& counters, int64_t now_ns);
   void Process(LiveCounters* counters);
   void Record(LiveCounters* counters);
+  void CaptureAudio(LiveCounters* counters);
+  void NoteAudioError(const Status& error, LiveCounters* counters);
   void FillShown(const tracking::OnlineFrame* tracked,
                  const StreamFrame& in,
                  int64_t tracked_ns,
@@ -249,12 +270,31 @@ Result<std::unique_ptr<LivePipeline>> LivePipeline::Create(LiveOptions options) 
     recorder_options.version_forced = m.client ? o.natnet.version.has_value() : true;
     recorder_options.source =
         m.client ? o.natnet.server.ToString() : "mimic cameras: " + o.cameras->Describe();
+    if (o.open_audio) {
+      auto audio = o.open_audio();
+      if (audio.ok()) {
+        m.audio = std::move(audio.value());
+        recorder_options.audio_source = m.audio->name();
+        recorder_options.audio_rate_hz = m.audio->rate_hz();
+        m.setup_text += "audio: " + m.audio->name() + " at " + std::to_string(m.audio->rate_hz()) +
+                        " Hz, periods of " + std::to_string(m.audio->period_frames()) + " frames\n";
+      } else {
+        m.NoteAudioError(audio.status(), &pipeline->counters_);
+      }
+    }
     auto recorder =
         SessionRecorder::Create(o.record_dir,
                                 o.marker_template ? o.marker_template->Labels() : std::vector<std::string>{},
                                 recorder_options);
     if (!recorder.ok()) return recorder.status();
     m.recorder.emplace(std::move(recorder.value()));
+    if (m.audio) {
+      AudioPeriod audio_prototype;
+      audio_prototype.samples.resize(m.audio->period_frames());
+      m.audio_ring = std::make_unique<SpscRing<AudioPeriod>>(
+          kAudioRecordSeconds * m.audio->rate_hz() / m.audio->period_frames(), audio_prototype);
+      pipeline->counters_.audio_rate_hz = m.audio->rate_hz();
+    }
     if (labels > 0) {
       LabeledRecord labeled_prototype;
       labeled_prototype.frame.markers.resize(labels);
@@ -289,6 +329,10 @@ Status LivePipeline::Start() {
   m.started_ns = SteadyNowNs();
   counters_.recording = m.recorder.has_value();
   if (m.recorder) m.record_thread = std::jthread([this] { impl_->Record(&counters_); });
+  if (m.audio) {
+    m.audio_done = false;
+    m.audio_thread = std::jthread([this] { impl_->CaptureAudio(&counters_); });
+  }
   m.process_thread = std::jthread([this] { impl_->Process(&counters_); });
   m.receive_thread = std::jthread([this] {
     if (impl_->options.cameras) {
@@ -628,6 +672,8 @@ void LivePipeline::Impl::Record(LiveCounters* counters) {
   datagram.bytes.reserve(65536);
   LabeledRecord labeled;
   if (options.marker_template) labeled.frame.markers.resize(options.marker_template->size());
+  AudioPeriod audio_period;
+  if (audio) audio_period.samples.resize(audio->period_frames());
   bool failed = false;
   auto check = [&](Status status) {
     if (status.ok() || failed) return;
@@ -649,16 +695,79 @@ void LivePipeline::Impl::Record(LiveCounters* counters) {
       any = true;
       if (!failed) check(recorder->AppendLabeled(labeled.frame, labeled.timestamp_s));
     }
+    while (audio_ring && audio_ring->TryPop(&audio_period)) {
+      any = true;
+      if (!failed) {
+        check(recorder->AppendAudio(audio_period.start_ns,
+                                    audio_period.lost_frames,
+                                    audio_period.overruns,
+                                    std::span(audio_period.samples).first(audio_period.frames)));
+      }
+    }
     if (!failed) check(recorder->FlushIfDue());
     if (!any) {
-      if (receive_done.load() && process_done.load() && raw_ring->size() == 0 &&
-          (!labeled_ring || labeled_ring->size() == 0)) {
+      if (receive_done.load() && process_done.load() && audio_done.load() && raw_ring->size() == 0 &&
+          (!labeled_ring || labeled_ring->size() == 0) && (!audio_ring || audio_ring->size() == 0)) {
         break;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
   }
   if (!failed) check(recorder->Close());
+}
+
+void LivePipeline::Impl::NoteAudioError(const Status& error, LiveCounters* counters) {
+  counters->audio_failed = true;
+  // Loudly, as a recording that stops: the markers go on being recorded.
+  std::fprintf(stderr, "mimic live: AUDIO NOT RECORDED: %s\n", error.ToString().c_str());
+  std::lock_guard lock(text_mutex);
+  audio_failure = error;
+}
+
+// Periods from the input to the recorder. A period the recorder's queue has no room for is lost;
+// it is counted as an overrun and, like the samples a device overrun costs (measured by the stamps),
+// stands as silence in audio.wav, so the audio after it stays in place against the markers.
+void LivePipeline::Impl::CaptureAudio(LiveCounters* counters) {
+  const double rate = audio->rate_hz();
+  AudioPeriod period;
+  period.samples.resize(audio->period_frames());
+  int64_t device_overruns = 0, overruns = 0, expected_ns = 0;
+  bool first = true;
+  while (!stop.load(std::memory_order_relaxed)) {
+    int64_t start_ns = 0;
+    auto got = audio->Read(period.samples, &start_ns, kAudioWaitMs);
+    if (!got.ok()) {
+      NoteAudioError(got.status(), counters);
+      break;
+    }
+    if (*got == 0) {
+      if (!audio->finished()) continue;
+      audio_ended = true;
+      break;
+    }
+    if (audio->overruns() > device_overruns) {
+      period.overruns += audio->overruns() - device_overruns;
+      overruns += audio->overruns() - device_overruns;
+      device_overruns = audio->overruns();
+      if (!first)
+        period.lost_frames +=
+            std::max<int64_t>(0, std::llround(double(start_ns - expected_ns) * 1e-9 * rate));
+    }
+    first = false;
+    period.frames = *got;
+    period.start_ns = start_ns;
+    expected_ns = start_ns + int64_t(double(*got) * 1e9 / rate);
+    if (audio_ring->TryPush(period)) {
+      counters->audio_samples.fetch_add(int64_t(*got), std::memory_order_relaxed);
+      period.lost_frames = period.overruns = 0;
+    } else {
+      period.lost_frames += int64_t(*got);
+      period.overruns += 1;
+      overruns += 1;
+    }
+    counters->audio_overruns.store(overruns, std::memory_order_relaxed);
+  }
+  audio_done = true;
 }
 
 Status LivePipeline::Stop() {
@@ -668,6 +777,7 @@ Status LivePipeline::Stop() {
   m.stop = true;
   if (m.receive_thread.joinable()) m.receive_thread.join();
   if (m.process_thread.joinable()) m.process_thread.join();
+  if (m.audio_thread.joinable()) m.audio_thread.join();
   if (m.record_thread.joinable()) m.record_thread.join();
   if (!m.recorder) return Status::Ok();
   counters_.recording = false;
@@ -677,8 +787,19 @@ Status LivePipeline::Stop() {
   }
   auto report = WriteSessionC3d(m.options.record_dir);
   if (!report.ok()) return report.status();
+  std::string text = report->ToText();
+  if (m.recorder->has_audio()) {
+    auto audio_report = WriteSessionAudio(m.options.record_dir);
+    if (!audio_report.ok()) return audio_report.status();
+    text += "\n" + audio_report->ToText();
+  }
   std::lock_guard lock(m.text_mutex);
-  m.recording_report = report->ToText();
+  m.recording_report = std::move(text);
+  // The markers are on disk; the session still failed to record what was asked of it.
+  if (!m.audio_failure.ok()) {
+    return Status(m.audio_failure.code(),
+                  "the markers are recorded, the audio is not: " + m.audio_failure.message());
+  }
   return Status::Ok();
 }
 
@@ -725,6 +846,11 @@ std::vector<std::string> LivePipeline::Problems() const {
     }
     if (!m.receive_error.empty()) problems.push_back("receiving: " + m.receive_error);
     if (counters_.recording_failed.load()) problems.push_back("RECORDING STOPPED: " + m.record_error);
+    if (!m.audio_failure.ok()) problems.push_back("AUDIO NOT RECORDED: " + m.audio_failure.ToString());
+  }
+  if (counters_.audio_overruns.load() > 0) {
+    problems.push_back("audio: " + std::to_string(counters_.audio_overruns.load()) +
+                       " periods lost to overruns (silence stands in their place)");
   }
   if (counters_.record_dropped.load() > 0) {
     problems.push_back("the recorder fell behind: " + std::to_string(counters_.record_dropped.load()) +
@@ -795,6 +921,20 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
                  " datagrams";
   }
   lines.emplace_back("recording", recording);
+  if (m.options.open_audio) {
+    std::string audio;
+    {
+      std::lock_guard lock(m.text_mutex);
+      if (!m.audio_failure.ok()) audio = "FAILED: " + m.audio_failure.ToString();
+    }
+    if (audio.empty()) {
+      audio = m.audio->name() + ": " + Fixed(double(c.audio_samples.load()) / double(m.audio->rate_hz()), 1) +
+              " s at " + std::to_string(m.audio->rate_hz()) + " Hz, " +
+              std::to_string(c.audio_overruns.load()) + " overruns" +
+              (m.audio_ended.load() ? ", ended (the file played out)" : "");
+    }
+    lines.emplace_back("audio", audio);
+  }
   if (m.vmc) {
     lines.emplace_back("VMC",
                        "to " + m.vmc->destination() + ": " + std::to_string(c.vmc_frames.load()) +
@@ -846,6 +986,9 @@ std::string LivePipeline::ToJson() const {
         {"receive_to_vmc", stage(latency.vmc)}}},
       {"vmc_frames", c.vmc_frames.load()},
       {"vmc_failures", c.vmc_failures.load()},
+      {"audio_samples", c.audio_samples.load()},
+      {"audio_overruns", c.audio_overruns.load()},
+      {"audio_failed", c.audio_failed.load()},
   };
   return j.dump(2);
 }

@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   mimic::app::AddRetargetCommand(cli, &exit_code);
   mimic::app::AddExportCommand(cli, &exit_code);
   mimic::app::AddSolveCommand(cli, &exit_code);
+  mimic::app::AddPosesCommand(cli, &exit_code);
   mimic::app::AddLiveCommand(cli, &exit_code);
   mimic::app::AddReplayCommand(cli, &exit_code);
   mimic::app::AddRecoverCommand(cli, &exit_code);

@@ -1,8 +1,14 @@
 #include "mimic/app/session_recording.h"
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <array>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 
@@ -13,6 +19,13 @@ namespace mimic::app {
 namespace {
 
 constexpr uint32_t kLabeledRecord = 1;
+constexpr uint32_t kAudioRecord = 1;
+// An audio record's payload: i64 lost frames, i64 overruns, then the float samples.
+constexpr size_t kAudioRecordHeaderBytes = 16;
+// The periods this far into the audio place it on the clock (see WriteSessionAudio).
+constexpr double kAudioStartWindowSeconds = 1.0;
+// Silence filled in for one gap at most: a wilder stamp is damage, not lost samples.
+constexpr double kMaxAudioGapSeconds = 600.0;
 // A jump forward this many frames is a new run rather than that many empty frames.
 constexpr double kMaxGapSeconds = 600.0;
 
@@ -187,6 +200,117 @@ Status PrepareOutput(const std::filesystem::path& path) {
   return Status::Ok();
 }
 
+// Mono 32-bit float WAV, written as it goes into PATH.partial and renamed into place by Close, so
+// a failure never leaves a half file under the real name.
+class WavWriter {
+ public:
+  static Result<WavWriter> Create(const std::filesystem::path& path, unsigned rate_hz) {
+    WavWriter w(path, rate_hz);
+    w.file_ = std::fopen(w.partial_.c_str(), "wb");
+    if (w.file_ == nullptr) return IoError(w.partial_.string() + ": cannot create: " + std::strerror(errno));
+    MIMIC_RETURN_IF_ERROR(w.WriteHeader());
+    return w;
+  }
+  WavWriter(WavWriter&& o) noexcept
+      : path_(std::move(o.path_)),
+        partial_(std::move(o.partial_)),
+        rate_hz_(o.rate_hz_),
+        file_(std::exchange(o.file_, nullptr)),
+        frames_(o.frames_) {}
+  WavWriter& operator=(WavWriter&&) = delete;
+  ~WavWriter() {
+    if (file_ == nullptr) return;
+    std::fclose(file_);
+    std::error_code ec;
+    std::filesystem::remove(partial_, ec);  // not closed: a failure, leave nothing
+  }
+
+  Status Append(std::span<const float> samples) {
+    if (uint64_t(frames_ + int64_t(samples.size())) * 4 > kMaxDataBytes) {
+      return Unsupported(path_.string() + ": more audio than a WAV file holds (4 GiB)");
+    }
+    if (std::fwrite(samples.data(), sizeof(float), samples.size(), file_) != samples.size()) {
+      return IoError(partial_.string() + ": write failed: " + std::strerror(errno));
+    }
+    frames_ += int64_t(samples.size());
+    return Status::Ok();
+  }
+
+  Status AppendSilence(int64_t frames) {
+    static constexpr std::array<float, 1024> kSilence{};
+    while (frames > 0) {
+      const int64_t n = std::min<int64_t>(frames, int64_t(kSilence.size()));
+      MIMIC_RETURN_IF_ERROR(Append(std::span(kSilence).first(size_t(n))));
+      frames -= n;
+    }
+    return Status::Ok();
+  }
+
+  // The sizes into the header, to disk, then under the real name.
+  Status Close() {
+    Status closed = WriteHeader();
+    if (closed.ok() && (std::fflush(file_) != 0 || ::fsync(fileno(file_)) != 0))
+      closed = IoError(partial_.string() + ": write failed: " + std::strerror(errno));
+    if (std::fclose(std::exchange(file_, nullptr)) != 0 && closed.ok())
+      closed = IoError(partial_.string() + ": close failed: " + std::strerror(errno));
+    std::error_code ec;
+    if (closed.ok()) {
+      std::filesystem::rename(partial_, path_, ec);
+      if (ec)
+        closed =
+            IoError(path_.string() + ": cannot rename the finished .partial into place: " + ec.message());
+    }
+    if (!closed.ok()) std::filesystem::remove(partial_, ec);
+    return closed;
+  }
+
+  int64_t frames() const { return frames_; }
+
+ private:
+  // RIFF header, "fmt " (IEEE float, 18 bytes), "fact" (the frame count non-PCM data carries), "data".
+  static constexpr size_t kHeaderBytes = 58;
+  static constexpr uint64_t kMaxDataBytes = 0xFFFFFFFFull - kHeaderBytes;
+
+  WavWriter(std::filesystem::path path, unsigned rate_hz) : path_(std::move(path)), rate_hz_(rate_hz) {
+    partial_ = path_;
+    partial_ += ".partial";
+  }
+
+  Status WriteHeader() {
+    const uint32_t data_bytes = uint32_t(frames_ * 4);
+    std::vector<uint8_t> header;
+    auto tag = [&](const char* four) { header.insert(header.end(), four, four + 4); };
+    tag("RIFF");
+    Put(&header, uint32_t(kHeaderBytes - 8 + data_bytes));
+    tag("WAVE");
+    tag("fmt ");
+    Put(&header, uint32_t(18));
+    Put(&header, uint16_t(3));  // IEEE float
+    Put(&header, uint16_t(1));  // mono
+    Put(&header, uint32_t(rate_hz_));
+    Put(&header, uint32_t(rate_hz_ * 4));
+    Put(&header, uint16_t(4));
+    Put(&header, uint16_t(32));
+    Put(&header, uint16_t(0));
+    tag("fact");
+    Put(&header, uint32_t(4));
+    Put(&header, uint32_t(frames_));
+    tag("data");
+    Put(&header, data_bytes);
+    if (std::fseek(file_, 0, SEEK_SET) != 0 ||
+        std::fwrite(header.data(), 1, header.size(), file_) != header.size() ||
+        std::fseek(file_, 0, SEEK_END) != 0) {
+      return IoError(partial_.string() + ": write failed: " + std::strerror(errno));
+    }
+    return Status::Ok();
+  }
+
+  std::filesystem::path path_, partial_;
+  unsigned rate_hz_;
+  std::FILE* file_ = nullptr;
+  int64_t frames_ = 0;
+};
+
 }  // namespace
 
 void FramePoints(const natnet::FrameOfData& frame, const natnet::Version& version, MarkerFrame* out) {
@@ -212,7 +336,7 @@ Result<SessionRecorder> SessionRecorder::Create(const std::filesystem::path& dir
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return IoError(dir.string() + ": cannot create the session folder: " + ec.message());
-  for (const char* name : {kRawC3dName, kLabeledC3dName}) {
+  for (const char* name : {kRawC3dName, kLabeledC3dName, kAudioWavName}) {
     if (std::filesystem::exists(dir / name)) {
       return FailedPrecondition(Join(dir, name) +
                                 " exists: record into a new folder, mimic never overwrites a session");
@@ -233,7 +357,16 @@ Result<SessionRecorder> SessionRecorder::Create(const std::filesystem::path& dir
     if (!writer.ok()) return writer.status();
     labeled.emplace(std::move(writer.value()));
   }
-  SessionRecorder recorder(std::move(raw.value()), std::move(labeled));
+  std::optional<capture::JournalWriter> audio;
+  if (options.audio_rate_hz > 0) {
+    const std::string audio_meta =
+        nlohmann::json{{"source", options.audio_source}, {"sample_rate_hz", options.audio_rate_hz}}.dump();
+    auto writer =
+        capture::JournalWriter::Create(dir / kAudioJournalName, "audio", Bytes(audio_meta), options.journal);
+    if (!writer.ok()) return writer.status();
+    audio.emplace(std::move(writer.value()));
+  }
+  SessionRecorder recorder(std::move(raw.value()), std::move(labeled), std::move(audio));
   recorder.scratch_.reserve(64 + 16 * labels.size());
   return recorder;
 }
@@ -257,16 +390,32 @@ Status SessionRecorder::AppendLabeled(const LabeledFrame& frame, double stream_t
   return labeled_->Append(kLabeledRecord, frame.arrival_time_ns, scratch_);
 }
 
+Status SessionRecorder::AppendAudio(int64_t start_ns,
+                                    int64_t lost_frames,
+                                    int64_t overruns,
+                                    std::span<const float> samples) {
+  if (!audio_) return FailedPrecondition("session recorder: no audio journal");
+  scratch_.clear();
+  Put(&scratch_, lost_frames);
+  Put(&scratch_, overruns);
+  const size_t at = scratch_.size();
+  scratch_.resize(at + samples.size_bytes());
+  std::memcpy(scratch_.data() + at, samples.data(), samples.size_bytes());
+  return audio_->Append(kAudioRecord, start_ns, scratch_);
+}
+
 Status SessionRecorder::FlushIfDue() {
   Status raw = raw_.FlushIfDue();
   Status labeled = labeled_ ? labeled_->FlushIfDue() : Status::Ok();
-  return raw.ok() ? labeled : raw;
+  Status audio = audio_ ? audio_->FlushIfDue() : Status::Ok();
+  return !raw.ok() ? raw : !labeled.ok() ? labeled : audio;
 }
 
 Status SessionRecorder::Close() {
   Status raw = raw_.Close();
   Status labeled = labeled_ ? labeled_->Close() : Status::Ok();
-  return raw.ok() ? labeled : raw;
+  Status audio = audio_ ? audio_->Close() : Status::Ok();
+  return !raw.ok() ? raw : !labeled.ok() ? labeled : audio;
 }
 
 std::string SessionC3dReport::ToText() const {
@@ -453,6 +602,148 @@ Result<SessionC3dReport> WriteSessionC3d(const std::filesystem::path& dir,
       report.warnings.push_back(labeled_path.string() + ": " + w);
   }
   report_progress(total);
+  return report;
+}
+
+std::string SessionAudioReport::ToText() const {
+  char text[512];
+  std::snprintf(text,
+                sizeof text,
+                "audio.wav %.2f s at %u Hz from %s, %lld overruns (%.3f s of silence in their place), ",
+                rate_hz > 0 ? double(samples) / rate_hz : 0.0,
+                rate_hz,
+                source.c_str(),
+                (long long)overruns,
+                rate_hz > 0 ? double(filled_samples) / rate_hz : 0.0);
+  std::string out = text;
+  if (offset_s) {
+    std::snprintf(text, sizeof text, "starting %+.4f s from the first marker frame", *offset_s);
+    out += text;
+  } else {
+    out += "no marker frame to place it against";
+  }
+  for (const std::string& w : warnings) out += "\nwarning: " + w;
+  return out;
+}
+
+Result<SessionAudioReport> WriteSessionAudio(const std::filesystem::path& dir) {
+  const std::string journal_path = Join(dir, kAudioJournalName);
+  auto reader = capture::JournalReader::Open(journal_path);
+  if (!reader.ok()) return reader.status();
+  const auto meta =
+      nlohmann::json::parse(reader->metadata().begin(), reader->metadata().end(), nullptr, false);
+  if (meta.is_discarded() || !meta.is_object() || !meta.contains("sample_rate_hz") ||
+      !meta["sample_rate_hz"].is_number_unsigned() || meta["sample_rate_hz"].get<unsigned>() == 0) {
+    return DataLoss(journal_path + ": the journal's metadata lacks sample_rate_hz");
+  }
+  SessionAudioReport report;
+  report.rate_hz = meta["sample_rate_hz"].get<unsigned>();
+  report.source = meta.value("source", std::string());
+  const double rate = report.rate_hz;
+
+  // The first marker frame, which raw.c3d starts with.
+  const std::string raw_path = Join(dir, kRawJournalName);
+  if (auto frames = RawFrames::Open(raw_path); frames.ok()) {
+    natnet::FrameOfData frame;
+    int64_t arrival_ns = 0;
+    auto first = frames->Next(&frame, &arrival_ns);
+    if (first.ok() && *first) {
+      report.first_marker_arrival_ns = arrival_ns;
+      report.first_marker_frame_number = frame.frame_number;
+    }
+  } else {
+    report.warnings.push_back(frames.status().message() + ": the audio is not placed against the markers");
+  }
+
+  MIMIC_RETURN_IF_ERROR(PrepareOutput(dir / kAudioWavName));
+  auto writer = WavWriter::Create(dir / kAudioWavName, report.rate_hz);
+  if (!writer.ok()) return writer.status();
+  // Each period's stamp, less the time of the samples before it, is an estimate of when the first
+  // sample was captured. A stamp can only be late (the capture thread was held up between the
+  // device's count and the clock), never early, so the earliest over the first second is taken.
+  std::optional<int64_t> start_ns;
+  capture::JournalRecord record;
+  std::vector<float> samples;
+  uint64_t skipped = 0;
+  int64_t expected_ns = 0;  // where the next period starts if nothing is lost
+  for (int64_t n = 0;; ++n) {
+    auto more = reader->Next(&record);
+    if (!more.ok()) return more.status();
+    if (!*more) break;
+    const std::span<const uint8_t> bytes = record.payload;
+    size_t at = 0;
+    int64_t lost = 0, overruns = 0;
+    if (record.type != kAudioRecord || !Get(bytes, &at, &lost) || !Get(bytes, &at, &overruns) ||
+        (bytes.size() - at) % sizeof(float) != 0 || lost < 0 || overruns < 0) {
+      report.warnings.push_back(journal_path + ": record " + std::to_string(n) +
+                                " is not an audio period; skipped");
+      continue;
+    }
+    if (!start_ns) {
+      lost = 0;  // nothing was recorded before the first period
+    } else if (reader->bytes_skipped() > skipped) {
+      // Damaged records in between: the stamps say how much is missing.
+      lost = std::max<int64_t>(lost, std::llround(double(record.time_ns - expected_ns) * 1e-9 * rate));
+    }
+    skipped = reader->bytes_skipped();
+    if (double(lost) > kMaxAudioGapSeconds * rate) {
+      report.warnings.push_back(journal_path + ": record " + std::to_string(n) + " follows a gap of " +
+                                std::to_string(double(lost) / rate) + " s; no silence filled in");
+      lost = 0;
+    }
+    MIMIC_RETURN_IF_ERROR(writer->AppendSilence(lost));
+    report.filled_samples += lost;
+    report.overruns += overruns;
+    const int64_t position_ns = int64_t(double(writer->frames()) * 1e9 / rate);
+    if (!start_ns ||
+        (position_ns < int64_t(kAudioStartWindowSeconds * 1e9) && record.time_ns - position_ns < *start_ns))
+      start_ns = record.time_ns - position_ns;
+    const size_t count = (bytes.size() - at) / sizeof(float);
+    samples.resize(count);
+    std::memcpy(samples.data(), bytes.data() + at, count * sizeof(float));
+    MIMIC_RETURN_IF_ERROR(writer->Append(samples));
+    expected_ns = record.time_ns + int64_t(double(count) * 1e9 / rate);
+    report.end_ns = expected_ns;
+  }
+  MIMIC_RETURN_IF_ERROR(writer->Close());
+  for (const std::string& w : reader->warnings()) report.warnings.push_back(journal_path + ": " + w);
+  report.samples = writer->frames();
+  report.start_ns = start_ns.value_or(0);
+  if (start_ns && report.end_ns > *start_ns)
+    report.clock_rate_hz = double(report.samples) * 1e9 / double(report.end_ns - *start_ns);
+  if (start_ns && report.first_marker_arrival_ns)
+    report.offset_s = double(*start_ns - *report.first_marker_arrival_ns) * 1e-9;
+
+  nlohmann::json info = {{"file", kAudioWavName},
+                         {"source", report.source},
+                         {"sample_rate_hz", report.rate_hz},
+                         {"samples", report.samples},
+                         {"duration_s", double(report.samples) / rate},
+                         {"offset_s", nullptr},
+                         {"start_ns", report.start_ns},
+                         {"end_ns", report.end_ns},
+                         {"first_marker_arrival_ns", nullptr},
+                         {"first_marker_frame_number", nullptr},
+                         {"clock_rate_hz", report.clock_rate_hz},
+                         {"overruns", report.overruns},
+                         {"filled_samples", report.filled_samples}};
+  if (report.offset_s) info["offset_s"] = *report.offset_s;
+  if (report.first_marker_arrival_ns) {
+    info["first_marker_arrival_ns"] = *report.first_marker_arrival_ns;
+    info["first_marker_frame_number"] = report.first_marker_frame_number;
+  }
+  const std::filesystem::path info_path = dir / kAudioInfoName;
+  std::filesystem::path partial = info_path;
+  partial += ".partial";
+  {
+    std::ofstream out(partial);
+    out << info.dump(2) << "\n";
+    if (!out) return IoError(partial.string() + ": cannot write");
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, info_path, ec);
+  if (ec)
+    return IoError(info_path.string() + ": cannot rename the finished .partial into place: " + ec.message());
   return report;
 }
 

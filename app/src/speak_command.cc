@@ -1,5 +1,6 @@
 // `mimic speak`: a neutral recording and its segmentation become expressive speech (an emotion,
-// emphasised words, stuttering), with the segmentation at its new times and a before/after plot.
+// emphasised words, stuttering), with the segmentation at its new times and a before/after plot,
+// and the face speaking it: an MP4 with the audio muxed in, or OBJ frames.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <charconv>
@@ -9,11 +10,13 @@
 #include <iostream>
 
 #include "commands.h"
+#include "face_render.h"
 #include "mimic/speech/audio.h"
 #include "mimic/speech/expressive.h"
 #include "mimic/speech/plot.h"
 #include "mimic/speech/textgrid.h"
 #include "mimic/speech/utterance.h"
+#include "visual_speech.h"
 
 namespace mimic::app {
 namespace {
@@ -138,8 +141,11 @@ void AddSpeakCommand(CLI::App& cli, int* exit_code) {
       "speak",
       "Make a neutral recording expressive: emotion, emphasis, stuttering, or a plain global change");
   static std::string wav_in, textgrid_in, wav_out, textgrid_out, plot_out;
-  static std::vector<std::string> emphasis, stutters, phones;
+  static std::string video_out, obj_dir, view_name = "front", size = "640x480";
+  static std::vector<std::string> emphasis, stutters, phones, pose_files;
   static speech::ExpressiveOptions options;
+  static face::SpeechAnimationOptions face_options;
+  static int fps = 30;
   cmd->add_option("--wav", wav_in, "The neutral recording (any format libsndfile reads)")
       ->required()
       ->check(CLI::ExistingFile);
@@ -172,6 +178,16 @@ void AddSpeakCommand(CLI::App& cli, int* exit_code) {
   cmd->add_option("--pitch-ceiling", options.pitch.ceiling_hz, "f0 analysis ceiling, Hz")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--plot", plot_out, "PNG: waveform, f0 and segments, before and after");
+  cmd->add_option("--video", video_out, "The face speaking it: FILE.mp4 with the audio, or a folder of PNGs");
+  cmd->add_option(
+      "--obj-dir", obj_dir, "Folder for the head per frame as OBJ (frame_00000.obj, face frame, mm)");
+  cmd->add_option("--view", view_name, "The video's view: front, three-quarter or side");
+  cmd->add_option("--fps", fps, "The video's and OBJ frames' rate: 30 or 60")->check(CLI::IsMember({30, 60}));
+  cmd->add_option("--size", size, "The video's frame size WIDTHxHEIGHT (even numbers for MP4)");
+  cmd->add_option(
+      "--poses", pose_files, "POSES.json (mimic poses extract) over the shipped visemes; repeatable");
+  cmd->add_option("--expression", face_options.expression, "The emotion's expression on the face, 0..1")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->callback([exit_code] {
     const auto fail = FailureReporter("mimic speak", exit_code);
     for (const std::string& text : emphasis) {
@@ -191,6 +207,23 @@ void AddSpeakCommand(CLI::App& cli, int* exit_code) {
     }
     if (!textgrid_out.empty() && textgrid_in.empty())
       return fail(InvalidArgument("--textgrid-out needs --textgrid"));
+    const bool face_wanted = !video_out.empty() || !obj_dir.empty();
+    if (face_wanted && textgrid_in.empty())
+      return fail(InvalidArgument("--video and --obj-dir need --textgrid: the face speaks the phones"));
+    std::optional<FaceCommandInputs> face_inputs;
+    std::optional<face::PoseLibrary> library;
+    if (face_wanted) {
+      auto prepared = PrepareFaceCommand(view_name, size);
+      if (!prepared.ok()) return fail(prepared.status());
+      if (std::filesystem::path(video_out).extension() == ".mp4" &&
+          (prepared->width % 2 != 0 || prepared->height % 2 != 0)) {
+        return fail(InvalidArgument("size " + size + ": MP4 (H.264, 4:2:0) needs an even width and height"));
+      }
+      face_inputs = std::move(*prepared);
+      auto loaded = LoadPoseLibrary(*face_inputs->face.rig, pose_files);
+      if (!loaded.ok()) return fail(loaded.status());
+      library = std::move(*loaded);
+    }
     const auto start = std::chrono::steady_clock::now();
     std::string notice;
     Result<speech::Audio> neutral = speech::ReadAudio(wav_in, &notice);
@@ -254,6 +287,32 @@ void AddSpeakCommand(CLI::App& cli, int* exit_code) {
                                   {{"before: " + wav_in, &*neutral, &made->source_pitch, before_grid},
                                    {"after: " + wav_out, &made->audio, &after, after_grid}});
       if (!plotted.ok()) return fail(plotted);
+    }
+    if (face_wanted) {
+      const face::FaceRig& rig = *face_inputs->face.rig;
+      std::vector<float> word_emphasis(made->plan.output.words.size(), 0.0f);
+      for (const speech::WordChange& change : made->plan.changes)
+        word_emphasis[change.word] = float(change.emphasis);
+      Result<face::SpeechTimeline> timeline = VisemeTimeline(made->plan.output, word_emphasis);
+      if (!timeline.ok()) return fail(timeline.status());
+      timeline->duration_s = out_s;
+      face_options.emotion = options.prosody.emotion;
+      face_options.seed = options.prosody.seed;
+      const auto animate_start = std::chrono::steady_clock::now();
+      Result<face::SpeechAnimation> animation =
+          face::SpeechAnimation::Build(rig, *library, *timeline, face_options);
+      if (!animation.ok()) return fail(animation.status());
+      const auto render_start = std::chrono::steady_clock::now();
+      SpeechVideoOptions video{
+          face_inputs->view, face_inputs->width, face_inputs->height, fps, video_out, wav_out, obj_dir};
+      if (Status s = RenderSpeech(rig, *animation, video); !s.ok()) return fail(s);
+      const auto render_end = std::chrono::steady_clock::now();
+      std::cout << "face: " << timeline->segments.size() << " visemes, animation planned in "
+                << Fixed(std::chrono::duration<double>(render_start - animate_start).count() * 1000.0, 1)
+                << " ms, " << int(std::floor(out_s * fps)) + 1 << " frames at " << fps << " fps in "
+                << Fixed(std::chrono::duration<double>(render_end - render_start).count(), 2) << " s"
+                << (video_out.empty() ? "" : ", " + video_out) << (obj_dir.empty() ? "" : ", " + obj_dir)
+                << "\n";
     }
   });
 }

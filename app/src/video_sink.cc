@@ -28,10 +28,8 @@ std::string Quoted(const std::string& s) {
 
 }  // namespace
 
-Result<std::unique_ptr<VideoSink>> VideoSink::Open(const std::filesystem::path& out,
-                                                   int width,
-                                                   int height,
-                                                   int fps) {
+Result<std::unique_ptr<VideoSink>> VideoSink::Open(
+    const std::filesystem::path& out, int width, int height, int fps, const std::filesystem::path& audio) {
   std::unique_ptr<VideoSink> sink(new VideoSink);
   sink->out_ = out;
   if (out.extension() == ".mp4") {
@@ -39,8 +37,9 @@ Result<std::unique_ptr<VideoSink>> VideoSink::Open(const std::filesystem::path& 
       return Unsupported("writing MP4 needs ffmpeg (Debian package ffmpeg); or give a folder for PNG frames");
     const std::string command =
         "ffmpeg -hide_banner -loglevel error -y -f rawvideo -pix_fmt rgba -s " + std::to_string(width) + "x" +
-        std::to_string(height) + " -r " + std::to_string(fps) +
-        " -i - -c:v libx264 -pix_fmt yuv420p -movflags +faststart " + Quoted(out.string());
+        std::to_string(height) + " -r " + std::to_string(fps) + " -i - " +
+        (audio.empty() ? std::string() : "-i " + Quoted(audio.string()) + " -c:a aac -b:a 160k ") +
+        "-c:v libx264 -pix_fmt yuv420p -movflags +faststart " + Quoted(out.string());
     sink->pipe_ = popen(command.c_str(), "w");
     if (sink->pipe_ == nullptr) return IoError("cannot start ffmpeg for " + out.string());
   } else {

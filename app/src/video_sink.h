@@ -15,11 +15,13 @@ namespace mimic::app {
 class VideoSink {
  public:
   // Starts ffmpeg for width x height RGBA frames at `fps`, or creates the folder. MP4 needs ffmpeg
-  // on PATH.
+  // on PATH. `audio` (any file ffmpeg reads), when given, is muxed into an MP4 as AAC starting with
+  // the first frame; a folder of frames ignores it.
   static Result<std::unique_ptr<VideoSink>> Open(const std::filesystem::path& out,
                                                  int width,
                                                  int height,
-                                                 int fps);
+                                                 int fps,
+                                                 const std::filesystem::path& audio = {});
   ~VideoSink();
   VideoSink(const VideoSink&) = delete;
   VideoSink& operator=(const VideoSink&) = delete;

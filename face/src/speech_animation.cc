@@ -19,6 +19,7 @@ constexpr double kReachS = 4.0 * kSpreadS;
 // short one keeps the neighbours' shape.
 constexpr float kBackgroundDominance = 0.02f;
 constexpr float kPauseDominance = 0.5f;
+constexpr float kDefaultNodDeg = 4.0f;  // about +X the face turns down
 // A muscle that reaches within this height over the lip line moves the lips: the viseme drives it,
 // and the expression under it gives way to a bilabial's seal.
 constexpr float kLipMuscleReachMm = 15.0f;
@@ -32,8 +33,8 @@ struct PlannedSegment {
   const std::vector<float>* target;
 };
 
-float Dominance(const PlannedSegment& segment, double t) {
-  const double outside = std::max(0.0, std::abs(t - segment.centre_s) - segment.plateau_half_s);
+float DominanceShape(double centre_s, double plateau_half_s, double t) {
+  const double outside = std::max(0.0, std::abs(t - centre_s) - plateau_half_s);
   return float(std::exp(-(outside * outside) / (kSpreadS * kSpreadS)));
 }
 
@@ -110,6 +111,7 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
   // the neutral viseme scaled by the emotion's articulation.
   std::vector<PlannedSegment> planned;
   animation.targets_.resize(timeline.segments.size());
+  animation.dominance_.resize(timeline.segments.size());
   double previous_end = 0.0;
   for (size_t i = 0; i < timeline.segments.size(); ++i) {
     const VisemeSegment& segment = timeline.segments[i];
@@ -171,7 +173,7 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
     for (size_t i = first; i < planned.size(); ++i) {
       const PlannedSegment& p = planned[i];
       if (p.centre_s - p.plateau_half_s - kReachS > t) break;
-      const float shape = Dominance(p, t);
+      const float shape = DominanceShape(p.centre_s, p.plateau_half_s, t);
       for (size_t g = 0; g < 3; ++g) total[g] += shape * p.dominance[g];
       if (p.closure) closing += shape * p.dominance[kLips];
       for (size_t c = 0; c < tongue0 + 4; ++c) {
@@ -214,6 +216,11 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
   for (const char* name : {"inner_frontalis", "outer_frontalis"}) {
     for (uint32_t m : rig.FindMuscles(name)) brow_muscles.push_back(m);
   }
+  // The nod as pitch, yaw and roll (small angles: the rotation vector's X, Y, Z).
+  Eigen::Vector3f nod_deg(kDefaultNodDeg, 0.0f, 0.0f);
+  const FacePose* nod_pose = library.Find("nod", options.emotion);
+  if (!nod_pose || !nod_pose->head) nod_pose = library.Find("nod", "neutral");
+  if (nod_pose && nod_pose->head) nod_deg = nod_pose->head->rotation_deg;
   for (size_t w = 0; w < timeline.words.size(); ++w) {
     const SpokenWord& word = timeline.words[w];
     if (!(word.emphasis > 0.0f)) continue;
@@ -228,8 +235,9 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
       const double t = double(r) / kRateHz;
       const float brow = options.brow_raise * word.emphasis * RaisedCosine(t, accent, brow_half);
       for (uint32_t m : brow_muscles) columns[m][r] += brow;
-      // The nod dips onto the accent and comes back up (about +X the face turns down).
-      columns[head0][r] += options.nod_deg * word.emphasis * RaisedCosine(t, accent + 0.03, 0.2);
+      // The nod dips onto the accent and comes back up.
+      const float nod = options.nod * word.emphasis * RaisedCosine(t, accent + 0.03, 0.2);
+      for (size_t k = 0; k < 3; ++k) columns[head0 + k][r] += nod * nod_deg[k];
     }
   }
 
@@ -291,6 +299,19 @@ void SpeechAnimation::Sample(double time_s, RigPose* pose, Eigen::Isometry3f* he
   head->setIdentity();
   head->linear() = rotation;
   head->translation() = kNeckPivotMm - rotation * kNeckPivotMm;
+}
+
+float SpeechAnimation::Influence(size_t index, double t) const {
+  const Dominance& own = dominance_[index];
+  const size_t group =
+      size_t(std::max_element(own.strength.begin(), own.strength.end()) - own.strength.begin());
+  if (!(own.strength[group] > 0.0f)) return 0.0f;
+  float total = kBackgroundDominance;
+  for (const Dominance& d : dominance_) {
+    if (d.strength[group] > 0.0f)
+      total += d.strength[group] * DominanceShape(d.centre_s, d.plateau_half_s, t);
+  }
+  return own.strength[group] * DominanceShape(own.centre_s, own.plateau_half_s, t) / total;
 }
 
 FaceMeasurer::FaceMeasurer(const FaceRig& rig) : rig_(&rig) {

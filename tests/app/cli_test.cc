@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -10,10 +11,16 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
+#include "face_render.h"
 #include "mimic/capture/c3d_reader.h"
+#include "mimic/capture/c3d_writer.h"
+#include "mimic/face/animation.h"
 #include "mimic/face/obj_mesh.h"
+#include "mimic/face/pose_library.h"
 #include "mimic/speech/audio.h"
 #include "mimic/speech/textgrid.h"
 #include "mimic/speech/utterance.h"
@@ -594,6 +601,218 @@ TEST(MimicRetargetCli, SolveWritesKeysThatAnimatePlays) {
   EXPECT_NE(missing.output.find("nothing.c3d"), std::string::npos) << missing.output;
 }
 
+namespace {
+
+// The bundled cleaned take cut to its first `frames` frames (the poses tests need no more), with
+// `events` in place of its own.
+std::string FacialSingStart(const mimic::testing::TempDir& dir,
+                            const std::string& name,
+                            int64_t frames,
+                            std::vector<mimic::Event> events = {}) {
+  auto take = mimic::capture::ReadC3d(Asset("takes/facial-sing.c3d"));
+  EXPECT_TRUE(take.ok()) << take.status().ToString();
+  if (!take.ok()) return {};
+  take->session.ResizeFrames(std::min(frames, take->session.frame_count()));
+  take->session.events = std::move(events);
+  mimic::capture::C3dWriteOptions options;
+  options.sync_each_flush = false;
+  const auto path = dir / name;
+  const mimic::Status written = mimic::capture::WriteC3d(path, take->session, options);
+  EXPECT_TRUE(written.ok()) << written.ToString();
+  return path.string();
+}
+
+// A TextGrid of one tier per entry, each a run of labelled intervals from 0 s, given as (label,
+// end time); an empty label is a gap.
+using Intervals = std::vector<std::pair<std::string, double>>;
+std::string WriteSegments(const mimic::testing::TempDir& dir,
+                          const std::string& name,
+                          const std::vector<std::pair<std::string, Intervals>>& tiers) {
+  mimic::speech::TextGrid grid;
+  for (const auto& [tier_name, intervals] : tiers) {
+    mimic::speech::TextGridTier tier;
+    tier.name = tier_name;
+    for (const auto& [label, end_s] : intervals) {
+      tier.intervals.push_back({tier.xmax, end_s, label});
+      tier.xmax = end_s;
+    }
+    grid.xmax = std::max(grid.xmax, tier.xmax);
+    grid.tiers.push_back(std::move(tier));
+  }
+  const auto path = dir / name;
+  const mimic::Status written = mimic::speech::WriteTextGrid(path, grid);
+  EXPECT_TRUE(written.ok()) << written.ToString();
+  return path.string();
+}
+
+// The bundled take's marker set (NaturalPoint's layout), fitted to its template.
+std::string FacialSingMarkerSet(const mimic::testing::TempDir& dir) {
+  const std::string path = (dir / "markerset.json").string();
+  const CliRun run =
+      Mimic({"markerset", "fit", "--template", Asset("takes/facial-sing.template.csv"), "--out", path});
+  EXPECT_EQ(run.exit_code, 0) << run.output;
+  return path;
+}
+
+std::vector<std::string> FacialSingTakeArgs(const std::string& take, const std::string& markerset) {
+  return {take, "--template", Asset("takes/facial-sing.template.csv"), "--markerset", markerset};
+}
+
+std::vector<std::string> ExtractArgs(const std::string& take,
+                                     const std::string& markerset,
+                                     const std::string& segments,
+                                     const std::string& out,
+                                     std::vector<std::string> more = {}) {
+  std::vector<std::string> args = {"poses", "extract"};
+  for (const auto& a : FacialSingTakeArgs(take, markerset)) args.push_back(a);
+  args.insert(args.end(), {"--segments", segments, "--out", out});
+  args.insert(args.end(), more.begin(), more.end());
+  return args;
+}
+
+// The bundled take's first 4 s: each marked segment becomes a pose taken at a frame inside it,
+// the very activations `mimic solve` finds at that frame, from a TextGrid's tier or the C3D's
+// events alike.
+TEST(MimicPosesCli, ExtractSolvesEachSegmentAsSolveDoes) {
+  mimic::testing::TempDir dir;
+  const std::string take = FacialSingStart(dir, "sing.c3d", 400), markerset = FacialSingMarkerSet(dir);
+  const std::string grid = WriteSegments(dir,
+                                         "sing.TextGrid",
+                                         {{"words", {{"sing", 4.0}}},
+                                          {"visemes",
+                                           {{"", 0.5},
+                                            {"Ah", 1.5},
+                                            {"Ooh-Q", 2.3},
+                                            {"B-M-P", 3.0},
+                                            {"", 3.0001},
+                                            {"blip", 3.0009},
+                                            {"", 4.0}}}});
+  const std::string poses = (dir / "poses.json").string();
+  const CliRun run =
+      Mimic(ExtractArgs(take, markerset, grid, poses, {"--tier", "visemes", "--emotion", "happiness"}));
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("segment 3 / 4 'B-M-P' (2.300 s to 3.000 s) solved"), std::string::npos)
+      << run.output;
+  // Between two frames (100 Hz): nothing to solve, said and skipped.
+  EXPECT_NE(run.output.find("warning: segment 'blip' (3.000 s to 3.001 s) holds no frame; skipped"),
+            std::string::npos)
+      << run.output;
+
+  auto face = mimic::app::LoadShippedFace();
+  ASSERT_TRUE(face.ok()) << face.status().ToString();
+  const mimic::face::FaceRig& rig = *face->rig;
+  auto library = mimic::face::ReadPoseLibrary(poses, rig);
+  ASSERT_TRUE(library.ok()) << library.status().ToString();
+  ASSERT_EQ(library->poses.size(), 3u);
+  const std::vector<std::tuple<std::string, double, double>> spans = {
+      {"Ah", 0.5, 1.5}, {"Ooh-Q", 1.5, 2.3}, {"B-M-P", 2.3, 3.0}};
+  for (const auto& [name, start_s, end_s] : spans) {
+    const mimic::face::FacePose* pose = library->Find(name, "happiness");
+    ASSERT_NE(pose, nullptr) << name;
+    EXPECT_NEAR(pose->start_s, start_s, 1e-6) << name;
+    EXPECT_NEAR(pose->end_s, end_s, 1e-6) << name;
+    EXPECT_GE(pose->frame / 100.0, start_s - 1e-9) << name;
+    EXPECT_LT(pose->frame / 100.0, end_s) << name;
+    EXPECT_GT(pose->fit_rms_mm, 0.0f) << name;
+    EXPECT_LT(pose->fit_rms_mm, 15.0f) << name;
+    EXPECT_FALSE(pose->contraction.empty()) << name;
+    for (const auto* activations : {&pose->contraction, &pose->bulge}) {
+      for (const auto& [muscle, value] : *activations) {
+        EXPECT_GE(value, 0.0f) << name << " " << muscle;
+        EXPECT_LE(value, 1.0f) << name << " " << muscle;
+      }
+    }
+    ASSERT_TRUE(pose->head.has_value()) << name;
+    EXPECT_LT(pose->head->rotation_deg.norm(), 30.0f) << name;
+  }
+
+  // `mimic solve` keys every frame at tolerance 0: each pose is its frame there.
+  const std::string keys_path = (dir / "keys.json").string();
+  std::vector<std::string> solve_args = {"solve"};
+  for (const auto& a : FacialSingTakeArgs(take, markerset)) solve_args.push_back(a);
+  solve_args.insert(solve_args.end(), {"--out", keys_path, "--key-tolerance", "0"});
+  const CliRun solve = Mimic(solve_args);
+  ASSERT_EQ(solve.exit_code, 0) << solve.output;
+  auto keys = mimic::face::ReadKeyedAnimation(keys_path, rig);
+  ASSERT_TRUE(keys.ok()) << keys.status().ToString();
+  for (const auto& [name, start_s, end_s] : spans) {
+    const mimic::face::FacePose* pose = library->Find(name, "happiness");
+    mimic::face::RigPose from_pose = rig.NeutralPose(), from_keys = rig.NeutralPose();
+    mimic::face::ApplyFacePose(rig, *pose, &from_pose);
+    keys->SampleMuscles(pose->frame / 100.0, &from_keys);
+    for (size_t m = 0; m < rig.muscles().size(); ++m) {
+      // Values under 1e-4 are left out of the pose; both files round to 1e-6.
+      EXPECT_NEAR(from_pose.muscles[m].contraction, from_keys.muscles[m].contraction, 1.1e-4)
+          << name << " " << rig.muscles()[m].name;
+      EXPECT_NEAR(from_pose.muscles[m].bulge, from_keys.muscles[m].bulge, 1.1e-4)
+          << name << " " << rig.muscles()[m].name;
+    }
+  }
+
+  // The same spans as C3D events, a plain marker and a start/end pair: the same poses.
+  const std::string evented =
+      FacialSingStart(dir,
+                      "evented.c3d",
+                      400,
+                      {{"Ah", "General", "", 0.5}, {"Ooh-Q start", "", "", 1.5}, {"Ooh-Q end", "", "", 2.3}});
+  const std::string event_poses = (dir / "event-poses.json").string();
+  const CliRun events = Mimic(ExtractArgs(evented, markerset, "EVENTS", event_poses));
+  ASSERT_EQ(events.exit_code, 0) << events.output;
+  auto event_library = mimic::face::ReadPoseLibrary(event_poses, rig);
+  ASSERT_TRUE(event_library.ok()) << event_library.status().ToString();
+  ASSERT_EQ(event_library->poses.size(), 2u);
+  for (const char* name : {"Ah", "Ooh-Q"}) {
+    const mimic::face::FacePose* pose = event_library->Find(name, "neutral");
+    ASSERT_NE(pose, nullptr) << name;
+    EXPECT_EQ(pose->frame, library->Find(name, "happiness")->frame) << name;
+    EXPECT_EQ(pose->contraction, library->Find(name, "happiness")->contraction) << name;
+  }
+}
+
+TEST(MimicPosesCli, ExtractNamesWhatIsWrong) {
+  mimic::testing::TempDir dir;
+  const std::string take = FacialSingStart(dir, "sing.c3d", 200), markerset = FacialSingMarkerSet(dir);
+  const std::string out = (dir / "poses.json").string();
+  const std::string grid =
+      WriteSegments(dir, "late.TextGrid", {{"visemes", {{"", 0.5}, {"Ah", 1.0}, {"late", 2.5}}}});
+
+  CliRun run = Mimic(ExtractArgs(take, markerset, grid, out, {"--tier", "phones"}));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("late.TextGrid: no tier 'phones'; its tiers: 'visemes'"), std::string::npos)
+      << run.output;
+
+  run = Mimic(ExtractArgs(take, markerset, grid, out));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(
+      run.output.find("late.TextGrid: segment 'late' (1.000 s to 2.500 s) lies outside the take's 0 s to "
+                      "2.000 s"),
+      std::string::npos)
+      << run.output;
+
+  run = Mimic(ExtractArgs(take, markerset, "EVENTS", out));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("sing.c3d: the take has no events"), std::string::npos) << run.output;
+
+  const std::string unmatched =
+      FacialSingStart(dir, "unmatched.c3d", 200, {{"Ah start", "", "", 0.2}, {"Oh end", "", "", 0.6}});
+  run = Mimic(ExtractArgs(unmatched, markerset, "EVENTS", out));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("unmatched.c3d: event 'Oh end' at 0.600 s ends segment 'Ah'"), std::string::npos)
+      << run.output;
+
+  const std::string blips =
+      WriteSegments(dir, "blips.TextGrid", {{"visemes", {{"", 0.5001}, {"blip", 0.5009}, {"", 1.0}}}});
+  run = Mimic(ExtractArgs(take, markerset, blips, out));
+  EXPECT_EQ(run.exit_code, 1);
+  EXPECT_NE(run.output.find("blips.TextGrid: no segment has a frame to solve"), std::string::npos)
+      << run.output;
+
+  EXPECT_NE(Mimic(ExtractArgs(take, markerset, grid, out, {"--emotion", "glee"})).exit_code, 0);
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+}  // namespace
+
 TEST(MimicRetargetCli, MarkerSetFitAndLayout) {
   mimic::testing::TempDir dir;
   const std::string sim = (dir / "sim").string();
@@ -867,3 +1086,74 @@ TEST(MimicSpeechCli, FeedbackRunsLiveAndStatesItsLatency) {
 }
 
 }  // namespace
+
+// The face speaking the report's sentence to video: the audio muxed in line with the frames (the
+// decoded soundtrack matches the written speech within one frame), one frame per 1/fps to the end,
+// and the head per frame as OBJ.
+TEST(MimicSpeechCli, SpeakRendersTheFaceToVideoWithTheAudioInSync) {
+  mimic::testing::TempDir dir;
+  const std::string wav = (dir / "anger.wav").string(), video = (dir / "anger.mp4").string();
+  const std::string objs = (dir / "objs").string();
+  const CliRun run = Mimic({"speak",
+                            "--wav",
+                            Speech("festival_rules.wav"),
+                            "--textgrid",
+                            Speech("festival_rules.TextGrid"),
+                            "--out",
+                            wav,
+                            "--emotion",
+                            "anger",
+                            "--emphasis",
+                            "rules=1",
+                            "--video",
+                            video,
+                            "--fps",
+                            "30",
+                            "--size",
+                            "160x120",
+                            "--view",
+                            "three-quarter",
+                            "--obj-dir",
+                            objs});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto written = mimic::speech::ReadAudio(wav);
+  ASSERT_TRUE(written.ok()) << written.status().ToString();
+  const int frames = int(std::floor(written->duration() * 30.0)) + 1;
+  EXPECT_NE(run.output.find(std::to_string(frames) + " frames at 30 fps"), std::string::npos) << run.output;
+  size_t obj_count = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(objs))
+    obj_count += entry.path().extension() == ".obj";
+  EXPECT_EQ(obj_count, size_t(frames));
+
+  const std::string decoded = (dir / "decoded.wav").string();
+  ASSERT_EQ(std::system(("ffmpeg -hide_banner -loglevel error -y -i " + Quote(video) + " -ac 1 -ar " +
+                         std::to_string(int(written->sample_rate)) + " " + Quote(decoded))
+                            .c_str()),
+            0);
+  const auto soundtrack = mimic::speech::ReadAudio(decoded);
+  ASSERT_TRUE(soundtrack.ok()) << soundtrack.status().ToString();
+  // AAC pads the end up to whole 1024-sample frames.
+  EXPECT_GE(soundtrack->duration(), written->duration() - 1e-3);
+  EXPECT_LE(soundtrack->duration(), written->duration() + 1024.0 / written->sample_rate + 1e-3);
+  // The lag that best lines the soundtrack up with the speech, searched over +-0.1 s.
+  const auto& a = written->samples;
+  const auto& b = soundtrack->samples;
+  const int reach = int(written->sample_rate / 10.0);
+  int best_lag = 0;
+  double best = -INFINITY;
+  for (int lag = -reach; lag <= reach; ++lag) {
+    double sum = 0.0;
+    for (size_t i = 0; i < a.size(); ++i) {
+      const long j = long(i) + lag;
+      if (j >= 0 && j < long(b.size())) sum += double(a[i]) * b[size_t(j)];
+    }
+    if (sum > best) best = sum, best_lag = lag;
+  }
+  EXPECT_LT(std::abs(double(best_lag) / written->sample_rate), 1.0 / 30.0) << best_lag;
+
+  const CliRun frames_only =
+      Mimic({"speak", "--wav", Speech("festival_rules.wav"), "--out", wav, "--video", video});
+  EXPECT_NE(frames_only.exit_code, 0);
+  EXPECT_NE(frames_only.output.find("--video and --obj-dir need --textgrid"), std::string::npos)
+      << frames_only.output;
+}

@@ -1,6 +1,7 @@
 // The live appliance end to end over loopback UDP: a NatNet server replaying the bundled take
 // (damaged as networks and servers damage streams) into the pipeline, its counters, the labeling,
-// the recorded session, and recovery after the process is killed.
+// the recorded session with the performer's voice beside it, and recovery after the process is
+// killed.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -20,6 +21,7 @@
 #include <set>
 #include <thread>
 
+#include "audio_capture.h"
 #include "mimic/app/frame_sequence.h"
 #include "mimic/app/live_pipeline.h"
 #include "mimic/app/natnet_replay.h"
@@ -31,6 +33,7 @@
 #include "mimic/capture/osc.h"
 #include "mimic/capture/replay_source.h"
 #include "mimic/capture/synthetic_cameras.h"
+#include "mimic/speech/audio.h"
 #include "support/face_camera_rig.h"
 #include "support/ict_rig.h"
 #include "support/simulated_takes.h"
@@ -54,6 +57,226 @@ uint16_t FreePort() {
   auto probe = capture::UdpSocket::Bind("127.0.0.1", 0);
   EXPECT_TRUE(probe.ok());
   return probe.ok() ? probe->local_port() : 0;
+}
+
+constexpr unsigned kAudioRate = 48000;
+
+// A quiet 220 Hz tone with a click every 0.25 s: no two neighbouring samples are alike, so a
+// sample lost, doubled or shifted shows.
+speech::Audio ClickTrain(double seconds) {
+  speech::Audio audio;
+  audio.sample_rate = kAudioRate;
+  audio.samples.resize(size_t(seconds * kAudioRate));
+  for (size_t i = 0; i < audio.samples.size(); ++i) {
+    audio.samples[i] =
+        i % (kAudioRate / 4) == 0 ? 0.9f : float(0.1 * std::sin(2.0 * M_PI * 220.0 * double(i) / kAudioRate));
+  }
+  return audio;
+}
+
+// `mimic ARGS...` in the background, stdout and stderr into `log`.
+pid_t SpawnMimic(std::vector<std::string> args, const std::filesystem::path& log) {
+  args.insert(args.begin(), MIMIC_BINARY);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&actions, 1, 2);
+  pid_t child = 0;
+  const int spawned = posix_spawn(&child, MIMIC_BINARY, &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  EXPECT_EQ(spawned, 0);
+  return spawned == 0 ? child : -1;
+}
+
+std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+nlohmann::json ReadJson(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  return nlohmann::json::parse(in, nullptr, false);
+}
+
+// Arrival times (steady clock) of the frames in a session's raw journal, in the order they came.
+std::vector<int64_t> FrameArrivals(const std::filesystem::path& session) {
+  std::vector<int64_t> arrivals;
+  auto reader = capture::JournalReader::Open(session / kRawJournalName);
+  EXPECT_TRUE(reader.ok()) << reader.status().ToString();
+  if (!reader.ok()) return arrivals;
+  capture::JournalRecord record;
+  while (true) {
+    auto more = reader->Next(&record);
+    if (!more.ok() || !*more) break;
+    auto header = natnet::DecodeHeader(record.payload);
+    if (header.ok() && header->id == natnet::MessageId::kFrameOfData) arrivals.push_back(record.time_ns);
+  }
+  return arrivals;
+}
+
+// Waits until `path` holds more than `bytes` (a journal's header), or 60 s.
+bool WaitForGrowth(const std::filesystem::path& path, uintmax_t bytes) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < deadline) {
+    std::error_code ec;
+    if (std::filesystem::file_size(path, ec) > bytes && !ec) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+TEST(AudioCapture, AFilePlaysInRealTimeStampedOnTheSteadyClock) {
+  mimic::testing::TempDir dir;
+  const speech::Audio source = ClickTrain(0.205);  // 20 periods of 10 ms and a half one
+  ASSERT_TRUE(speech::WriteWav(dir / "voice.wav", source, speech::SampleFormat::kFloat32).ok());
+  auto capture = OpenAudioCapture("file:" + (dir / "voice.wav").string(), kAudioRate);
+  ASSERT_TRUE(capture.ok()) << capture.status().ToString();
+  ASSERT_EQ((*capture)->period_frames(), 480u);
+  std::vector<float> period(480), played;
+  std::vector<int64_t> starts;
+  while (!(*capture)->finished()) {
+    int64_t start_ns = 0;
+    auto got = (*capture)->Read(period, &start_ns, 50);
+    ASSERT_TRUE(got.ok()) << got.status().ToString();
+    if (*got == 0) continue;
+    // Delivered once its last sample is due, never earlier, as a device delivers.
+    EXPECT_GE(capture::SteadyNowNs(), start_ns + int64_t(*got) * 1'000'000'000 / kAudioRate);
+    starts.push_back(start_ns);
+    played.insert(played.end(), period.begin(), period.begin() + long(*got));
+  }
+  EXPECT_EQ(played, source.samples);
+  ASSERT_EQ(starts.size(), 21u);
+  // The stamps advance with the samples, exactly.
+  for (size_t k = 0; k < starts.size(); ++k) EXPECT_EQ(starts[k] - starts[0], int64_t(k) * 10'000'000) << k;
+}
+
+TEST(AudioCapture, ErrorsNameTheFileOrTheDevice) {
+  mimic::testing::TempDir dir;
+  const std::string missing = (dir / "no-such-voice.wav").string();
+  auto absent = OpenAudioCapture("file:" + missing, kAudioRate);
+  ASSERT_FALSE(absent.ok());
+  EXPECT_NE(absent.status().message().find(missing), std::string::npos) << absent.status().ToString();
+
+  speech::Audio cd = ClickTrain(0.1);
+  cd.sample_rate = 44100;
+  ASSERT_TRUE(speech::WriteWav(dir / "cd.wav", cd).ok());
+  auto mismatched = OpenAudioCapture("file:" + (dir / "cd.wav").string(), kAudioRate);
+  ASSERT_FALSE(mismatched.ok());
+  EXPECT_NE(mismatched.status().message().find("--audio-rate 44100"), std::string::npos)
+      << mismatched.status().ToString();
+
+  auto device = OpenAudioCapture("hw:97,0", kAudioRate);
+  ASSERT_FALSE(device.ok());
+  EXPECT_NE(device.status().message().find("audio input hw:97,0"), std::string::npos)
+      << device.status().ToString();
+}
+
+// ALSA's null device stands in for a card: opened, configured and read as one would be.
+TEST(AudioCapture, AnAlsaDeviceDeliversStampedPeriods) {
+  auto capture = OpenAudioCapture("null", kAudioRate);
+  ASSERT_TRUE(capture.ok()) << capture.status().ToString();
+  EXPECT_EQ((*capture)->rate_hz(), kAudioRate);
+  std::vector<float> period((*capture)->period_frames());
+  for (int i = 0; i < 3; ++i) {
+    int64_t start_ns = 0;
+    auto got = (*capture)->Read(period, &start_ns, 100);
+    ASSERT_TRUE(got.ok()) << got.status().ToString();
+    EXPECT_EQ(*got, period.size());
+    EXPECT_LT(start_ns, capture::SteadyNowNs());
+    EXPECT_EQ(std::count(period.begin(), period.end(), 0.0f), long(period.size()));  // null is silent
+  }
+  EXPECT_EQ((*capture)->overruns(), 0);
+}
+
+// A clapperboard: the audio input hears a clap the moment a chosen marker frame leaves the
+// sender. Found in audio.wav and placed by audio.json, the clap must land on that frame among the
+// frames the raw journal records, using nothing but the recording.
+TEST(LiveAudio, AClapLandsOnTheMarkerFrameSentWithIt) {
+  mimic::testing::TempDir dir;
+  const std::filesystem::path session = dir / "session";
+  constexpr int64_t kClapFrame = 240, kLastFrame = 360;  // 2 s and 3 s into the take
+  std::atomic<int64_t> clap_ns{0};
+  const uint16_t data_port = FreePort(), command_port = FreePort();
+  LiveOptions options;
+  options.natnet.server = {"127.0.0.1", data_port};
+  options.natnet.command_port = command_port;
+  options.record_dir = session;
+  options.open_audio = [&clap_ns]() -> Result<std::unique_ptr<AudioCapture>> {
+    return std::unique_ptr<AudioCapture>(std::make_unique<PacedAudioCapture>(
+        "clapperboard",
+        kAudioRate,
+        AudioPeriodFrames(kAudioRate),
+        [&clap_ns](int64_t, int64_t start_ns, std::span<float> period) {
+          std::fill(period.begin(), period.end(), 0.0f);
+          // Filled once the period is over, so a clap made during it is known.
+          const int64_t clap = clap_ns.load();
+          if (clap == 0) return period.size();
+          const int64_t at = std::llround(double(clap - start_ns) * 1e-9 * kAudioRate);
+          if (at >= 0 && at < int64_t(period.size())) period[size_t(at)] = 1.0f;
+          return period.size();
+        }));
+  };
+  auto pipeline = LivePipeline::Create(options);
+  ASSERT_TRUE(pipeline.ok()) << pipeline.status().ToString();
+  ASSERT_TRUE((*pipeline)->Start().ok());
+  NatNetReplayOptions replay;
+  replay.server.destination = {"127.0.0.1", data_port};
+  replay.server.command_port = command_port;
+  replay.server.local_ip = "127.0.0.1";
+  std::atomic<bool> stop{false};
+  auto sent = ReplayToNatNet(kTake, replay, stop, [&](const NatNetReplayCounts& c) {
+    if (c.frames == kClapFrame) clap_ns = capture::SteadyNowNs();
+    if (c.frames == kLastFrame) stop = true;
+  });
+  ASSERT_TRUE(sent.ok()) << sent.status().ToString();
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  ASSERT_TRUE((*pipeline)->Stop().ok());
+  EXPECT_NE((*pipeline)->recording_text().find("audio.wav"), std::string::npos);
+
+  auto audio = speech::ReadAudio(session / kAudioWavName);
+  ASSERT_TRUE(audio.ok()) << audio.status().ToString();
+  EXPECT_EQ(audio->sample_rate, kAudioRate);
+  const auto loudest = std::max_element(audio->samples.begin(), audio->samples.end());
+  ASSERT_EQ(*loudest, 1.0f);
+  EXPECT_EQ(std::count(audio->samples.begin(), audio->samples.end(), 1.0f), 1);
+  const auto info = ReadJson(session / kAudioInfoName);
+  ASSERT_FALSE(info.is_discarded());
+  ASSERT_TRUE(info["offset_s"].is_number());
+  EXPECT_EQ(info["source"], "clapperboard");
+  EXPECT_EQ(info["overruns"], 0);
+  EXPECT_EQ(info["samples"], int64_t(audio->samples.size()));
+  EXPECT_EQ(info["first_marker_frame_number"], 1);
+  // The audio ran before the first frame came: it starts before it.
+  EXPECT_LT(info["offset_s"].get<double>(), 0.0);
+
+  // On the pipeline's clock the clap sits where it was made, to the sample.
+  const double clap_sample = double(loudest - audio->samples.begin());
+  const double clap_s = info["offset_s"].get<double>() + clap_sample / kAudioRate;
+  const int64_t first_arrival_ns = info["first_marker_arrival_ns"].get<int64_t>();
+  EXPECT_NEAR(clap_s, double(clap_ns.load() - first_arrival_ns) * 1e-9, 2.0 / kAudioRate);
+  // Among the recorded frames, the clap falls on the one sent with it: the nearest arrival is that
+  // frame's, or the next one's when loopback took it more than half a frame (4 ms) to arrive
+  // (which the sanitizers' slower receive thread may stretch to a few frames).
+  const std::vector<int64_t> arrivals = FrameArrivals(session);
+  ASSERT_EQ(int64_t(arrivals.size()), kLastFrame);
+  ASSERT_EQ(arrivals[0], first_arrival_ns);
+  int64_t nearest = 0;
+  for (size_t k = 0; k < arrivals.size(); ++k) {
+    const double t_s = double(arrivals[k] - first_arrival_ns) * 1e-9;
+    if (std::abs(t_s - clap_s) <
+        std::abs(double(arrivals[size_t(nearest)] - first_arrival_ns) * 1e-9 - clap_s))
+      nearest = int64_t(k);
+  }
+  const int64_t nearest_frame = nearest + 1;  // frame numbers start at 1
+  std::printf("clap: %+.1f us from where it was made; %+.3f ms from frame %lld's arrival\n",
+              (clap_s - double(clap_ns.load() - first_arrival_ns) * 1e-9) * 1e6,
+              (clap_s - double(arrivals[size_t(kClapFrame - 1)] - first_arrival_ns) * 1e-9) * 1e3,
+              (long long)kClapFrame);
+  EXPECT_GE(nearest_frame, kClapFrame);
+  EXPECT_LE(nearest_frame, kClapFrame + (kSanitized ? 3 : 1));
 }
 
 TEST(FrameSequence, CountsGapsLateFramesDuplicatesAndRestarts) {
@@ -579,8 +802,149 @@ TEST(LivePipeline, CamerasFeedThePipelineAsNatNetDoes) {
               errors[errors.size() * 99 / 100]);
 }
 
+// `mimic live --audio-in file:...` as a user runs it, stopped with Ctrl-C: audio.wav is the file's
+// samples from its start, exactly, for as long as the session ran, and audio.json places it against
+// the markers. The bounds come from the test's own stamps on the same (system-wide) clock.
+TEST(LiveAudio, CtrlCLeavesTheVoiceBesideTheMarkers) {
+  mimic::testing::TempDir dir;
+  const std::filesystem::path session = dir / "session";
+  // 16-bit, as most recordings are: what is played is the file's samples as read.
+  ASSERT_TRUE(speech::WriteWav(dir / "voice.wav", ClickTrain(30.0)).ok());
+  auto source = speech::ReadAudio(dir / "voice.wav");
+  ASSERT_TRUE(source.ok()) << source.status().ToString();
+  const uint16_t data_port = FreePort(), command_port = FreePort();
+  const int64_t launched_ns = capture::SteadyNowNs();
+  const pid_t child = SpawnMimic({"live",
+                                  "--natnet",
+                                  "udp://127.0.0.1:" + std::to_string(data_port),
+                                  "--command-port",
+                                  std::to_string(command_port),
+                                  "--record",
+                                  session.string(),
+                                  "--audio-in",
+                                  "file:" + (dir / "voice.wav").string(),
+                                  "--headless",
+                                  "--duration",
+                                  "60"},
+                                 dir / "live.log");
+  ASSERT_GT(child, 0);
+  // Audio is being captured once its journal grows past the header.
+  ASSERT_TRUE(WaitForGrowth(session / kAudioJournalName, 256)) << ReadText(dir / "live.log");
+  const int64_t audio_seen_ns = capture::SteadyNowNs();
+
+  NatNetReplayOptions replay;
+  replay.server.destination = {"127.0.0.1", data_port};
+  replay.server.command_port = command_port;
+  replay.server.local_ip = "127.0.0.1";
+  replay.speed = 2.0;
+  std::atomic<bool> stop{false};
+  auto sent = ReplayToNatNet(kTake, replay, stop, [&](const NatNetReplayCounts& c) {
+    if (c.frames == 360) stop = true;  // 1.5 s of stream
+  });
+  ASSERT_TRUE(sent.ok()) << sent.status().ToString();
+  std::this_thread::sleep_for(std::chrono::milliseconds(1300));  // past a health line
+  const int64_t interrupted_ns = capture::SteadyNowNs();
+  ASSERT_EQ(::kill(child, SIGINT), 0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  const int64_t exited_ns = capture::SteadyNowNs();
+  const std::string log = ReadText(dir / "live.log");
+  ASSERT_TRUE(WIFEXITED(status)) << log;
+  EXPECT_EQ(WEXITSTATUS(status), 0) << log;
+  EXPECT_NE(log.find("audio: file:"), std::string::npos) << log;
+  EXPECT_NE(log.find("overruns 0"), std::string::npos) << log;  // the health line
+  EXPECT_TRUE(std::filesystem::exists(session / kRawC3dName));
+
+  auto audio = speech::ReadAudio(session / kAudioWavName);
+  ASSERT_TRUE(audio.ok()) << audio.status().ToString();
+  EXPECT_EQ(audio->sample_rate, kAudioRate);
+  ASSERT_GT(audio->samples.size(), 0u);
+  ASSERT_LT(audio->samples.size(), source->samples.size());
+  EXPECT_TRUE(std::equal(audio->samples.begin(), audio->samples.end(), source->samples.begin()));
+
+  const auto info = ReadJson(session / kAudioInfoName);
+  ASSERT_FALSE(info.is_discarded()) << ReadText(session / kAudioInfoName);
+  EXPECT_EQ(info["sample_rate_hz"], kAudioRate);
+  EXPECT_EQ(info["samples"], int64_t(audio->samples.size()));
+  EXPECT_EQ(info["overruns"], 0);
+  EXPECT_EQ(info["filled_samples"], 0);
+  const int64_t start_ns = info["start_ns"].get<int64_t>(), end_ns = info["end_ns"].get<int64_t>();
+  const int64_t first_arrival_ns = info["first_marker_arrival_ns"].get<int64_t>();
+  // Captured from after launch until the interrupt: a paced source cannot run ahead of the clock,
+  // so the end is before the exit; at most one 10 ms period was in flight at the interrupt, and a
+  // further 90 ms is left for the audio thread being scheduled late on a loaded machine.
+  EXPECT_GT(start_ns, launched_ns);
+  EXPECT_LT(start_ns, audio_seen_ns);
+  EXPECT_LE(end_ns, exited_ns);
+  EXPECT_GT(end_ns, interrupted_ns - 100'000'000);
+  // The samples fill that time exactly: the file source keeps its rate on the clock.
+  EXPECT_NEAR(double(audio->samples.size()) / kAudioRate, double(end_ns - start_ns) * 1e-9, 1.0 / kAudioRate);
+  // The offset is the audio start against the first marker frame; the audio ran before the stream
+  // began and went on after it ended, so it covers every frame.
+  const std::vector<int64_t> arrivals = FrameArrivals(session);
+  ASSERT_EQ(arrivals.size(), 360u);
+  EXPECT_EQ(arrivals.front(), first_arrival_ns);
+  EXPECT_DOUBLE_EQ(info["offset_s"].get<double>(), double(start_ns - first_arrival_ns) * 1e-9);
+  EXPECT_LT(start_ns, arrivals.front());
+  EXPECT_GT(end_ns, arrivals.back());
+}
+
+// An input that cannot be opened is named, loudly, and the markers are recorded all the same;
+// the session then fails (exit 1), for the audio asked for is missing.
+TEST(LiveAudio, AMissingFileOrDeviceIsNamedAndTheMarkersAreStillRecorded) {
+  mimic::testing::TempDir dir;
+  const std::string missing = "file:" + (dir / "no-such-voice.wav").string();
+  const std::vector<std::string> inputs = {missing, "hw:97,0"};
+  for (size_t i = 0; i < inputs.size(); ++i) {
+    const std::string& input = inputs[i];
+    SCOPED_TRACE(input);
+    const std::filesystem::path session = dir / ("session-" + std::to_string(i));
+    const uint16_t data_port = FreePort(), command_port = FreePort();
+    const pid_t child = SpawnMimic({"live",
+                                    "--natnet",
+                                    "udp://127.0.0.1:" + std::to_string(data_port),
+                                    "--command-port",
+                                    std::to_string(command_port),
+                                    "--record",
+                                    session.string(),
+                                    "--audio-in",
+                                    input,
+                                    "--headless",
+                                    "--duration",
+                                    "60"},
+                                   dir / "live.log");
+    ASSERT_GT(child, 0);
+    ASSERT_TRUE(WaitForGrowth(session / kRawJournalName, 0));
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    NatNetReplayOptions replay;
+    replay.server.destination = {"127.0.0.1", data_port};
+    replay.server.command_port = command_port;
+    replay.server.local_ip = "127.0.0.1";
+    replay.speed = 4.0;
+    std::atomic<bool> stop{false};
+    auto sent = ReplayToNatNet(kTake, replay, stop, [&](const NatNetReplayCounts& c) {
+      if (c.frames == 240) stop = true;
+    });
+    ASSERT_TRUE(sent.ok()) << sent.status().ToString();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    ASSERT_EQ(::kill(child, SIGINT), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    const std::string log = ReadText(dir / "live.log");
+    ASSERT_TRUE(WIFEXITED(status)) << log;
+    EXPECT_EQ(WEXITSTATUS(status), 1) << log;
+    EXPECT_NE(log.find("AUDIO NOT RECORDED: "), std::string::npos) << log;
+    EXPECT_NE(log.find("audio input " + input), std::string::npos) << log;
+    EXPECT_FALSE(std::filesystem::exists(session / kAudioWavName));
+    auto raw = capture::ReadC3d(session / kRawC3dName);
+    ASSERT_TRUE(raw.ok()) << raw.status().ToString() << "\n" << log;
+    EXPECT_EQ(raw->session.frame_count(), 240);
+  }
+}
+
 // `mimic live --record` killed with SIGKILL mid-session: `mimic recover` rebuilds both C3D files
-// with every frame that arrived until at most 1 s before the kill.
+// with every frame that arrived until at most 1 s before the kill, and audio.wav with the voice
+// captured until then.
 TEST(LiveRecording, RecoverAfterSigkillKeepsAllButTheLastSecond) {
   mimic::testing::TempDir dir;
   const std::filesystem::path session = dir / "session";
@@ -588,6 +952,9 @@ TEST(LiveRecording, RecoverAfterSigkillKeepsAllButTheLastSecond) {
   const std::string natnet = "udp://127.0.0.1:" + std::to_string(data_port);
   const std::string command = std::to_string(command_port);
   const std::string template_path = (kAssets / "takes" / "facial-sing.template.csv").string();
+  ASSERT_TRUE(speech::WriteWav(dir / "voice.wav", ClickTrain(30.0)).ok());
+  auto voice = speech::ReadAudio(dir / "voice.wav");
+  ASSERT_TRUE(voice.ok()) << voice.status().ToString();
   std::vector<std::string> args = {MIMIC_BINARY,
                                    "live",
                                    "--natnet",
@@ -598,6 +965,8 @@ TEST(LiveRecording, RecoverAfterSigkillKeepsAllButTheLastSecond) {
                                    template_path,
                                    "--record",
                                    session.string(),
+                                   "--audio-in",
+                                   "file:" + (dir / "voice.wav").string(),
                                    "--headless",
                                    "--duration",
                                    "60"};
@@ -631,6 +1000,7 @@ TEST(LiveRecording, RecoverAfterSigkillKeepsAllButTheLastSecond) {
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   const int64_t sent_a_second_before_the_kill = sent.load();
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const int64_t killed_ns = capture::SteadyNowNs();
   ASSERT_EQ(::kill(child, SIGKILL), 0);
   int status = 0;
   ASSERT_EQ(::waitpid(child, &status, 0), child);
@@ -653,6 +1023,14 @@ TEST(LiveRecording, RecoverAfterSigkillKeepsAllButTheLastSecond) {
     EXPECT_GE(frames_with_points, raw || !kSanitized ? sent_a_second_before_the_kill : 1) << name;
     EXPECT_EQ(take->session.first_frame_number, 1) << name;
   }
+  auto audio = speech::ReadAudio(session / kAudioWavName);
+  ASSERT_TRUE(audio.ok()) << audio.status().ToString();
+  ASSERT_LT(audio->samples.size(), voice->samples.size());
+  EXPECT_TRUE(std::equal(audio->samples.begin(), audio->samples.end(), voice->samples.begin()));
+  const auto info = ReadJson(session / kAudioInfoName);
+  ASSERT_FALSE(info.is_discarded());
+  EXPECT_TRUE(info["offset_s"].is_number());
+  EXPECT_GT(info["end_ns"].get<int64_t>(), killed_ns - 1'000'000'000);
 }
 
 }  // namespace

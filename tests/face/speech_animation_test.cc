@@ -8,6 +8,7 @@
 
 #include "mimic/face/pose_library.h"
 #include "support/ict_rig.h"
+#include "support/viseme_peaks.h"
 
 namespace mimic::face {
 namespace {
@@ -195,30 +196,11 @@ TEST(SpeechAnimation, RoundedVowelsNarrowTheMouthAndOpenVowelsOpenTheJaw) {
 TEST(SpeechAnimation, EachVisemePeaksWithin40MsOfItsSegmentsCentre) {
   const SpeechTimeline timeline = Syllables(kSentence);
   const SpeechAnimation animation = Build(timeline);
-  const FaceRig& rig = ShippedIctRig();
-  RigPose pose = rig.NeutralPose();
-  Eigen::Isometry3f head;
   for (size_t k = 0; k < timeline.segments.size(); ++k) {
     const VisemeSegment& s = timeline.segments[k];
     if (s.viseme == "rest") continue;
-    const std::vector<float>& target = animation.SegmentTarget(k);
-    // The peak: where the face comes closest to the segment's own target, the middle of the
-    // stretch within 2 % of that closest approach.
-    std::vector<std::pair<double, float>> distance;
-    for (double t = s.start_s - 0.1; t <= s.end_s + 0.1; t += 0.001) {
-      animation.Sample(t, &pose, &head);
-      float d = 0.0f;
-      for (size_t m = 0; m < pose.muscles.size(); ++m) d += std::abs(pose.muscles[m].contraction - target[m]);
-      distance.push_back({t, d});
-    }
-    const float best = std::min_element(distance.begin(), distance.end(), [](auto& a, auto& b) {
-                         return a.second < b.second;
-                       })->second;
-    double first = INFINITY, last = -INFINITY;
-    for (const auto& [t, d] : distance) {
-      if (d <= best + 0.02f * (1.0f + best)) first = std::min(first, t), last = std::max(last, t);
-    }
-    const double peak = 0.5 * (first + last), centre = 0.5 * (s.start_s + s.end_s);
+    const double peak = mimic::testing::VisemePeakTime(animation, s, k);
+    const double centre = 0.5 * (s.start_s + s.end_s);
     EXPECT_LT(std::abs(peak - centre), 0.04) << s.viseme << " at " << s.start_s << ": peak " << peak;
   }
 }

@@ -4,13 +4,16 @@
 // thread (the session's journals), joined by bounded single-producer queues. Towards the screen
 // the newest face wins through a triple buffer (a stale face is replaced and counted, never
 // queued); towards the recorder nothing is dropped while its 10 s queue has room, and the recorder
-// never holds up the face. The caller's thread shows the faces (window, video or nothing).
+// never holds up the face. The caller's thread shows the faces (window, video or nothing). With an
+// audio input an audio thread captures the performer's voice into the recording beside the markers,
+// stamped on the clock the datagrams' arrival is stamped with.
 #pragma once
 
 #include <Eigen/Core>
 #include <array>
 #include <atomic>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,6 +33,8 @@
 
 namespace mimic::app {
 
+class AudioCapture;
+
 struct LiveOptions {
   capture::NatNetClientOptions natnet;
   // mimic's own cameras instead of a NatNet server (shared: options are copied). The recording
@@ -40,8 +45,12 @@ struct LiveOptions {
   std::optional<tracking::MarkerTemplate> marker_template;
   // Which skin point each marker is; without one it is fitted from the template at start.
   std::optional<retarget::MarkerSet> marker_set;
-  const face::FaceRig* rig = nullptr;            // the model the face is driven on; needed with a template
-  std::filesystem::path record_dir;              // empty: no recording
+  const face::FaceRig* rig = nullptr;  // the model the face is driven on; needed with a template
+  std::filesystem::path record_dir;    // empty: no recording
+  // Opens the performer's audio input (OpenAudioCapture), recorded beside the markers; needs
+  // record_dir. Called by Create: when it fails, the markers are recorded without audio and the
+  // failure is shown until the end, where Stop returns it.
+  std::function<Result<std::unique_ptr<AudioCapture>>()> open_audio;
   std::optional<capture::UdpEndpoint> restream;  // labeled markers and the head, as NatNet 3.0
   // VMC out ("udp://HOST:PORT"; empty: none): activations solved from the markers every frame,
   // mapped to ARKit and VRM blendshapes by `vmc_mapping`, and the head. Needs a template.
@@ -84,6 +93,11 @@ struct LiveCounters {
   std::atomic<int64_t> last_frame_arrival_ns{0};
   std::atomic<int64_t> acquisitions{0};
   std::atomic<int64_t> vmc_frames{0}, vmc_failures{0};  // VMC frames sent, and those the kernel refused
+  std::atomic<int64_t> audio_rate_hz{0};                // 0: no audio input
+  std::atomic<int64_t> audio_samples{0};                // captured and queued for the recorder
+  // Audio periods lost: the device overran, or the recorder's queue was full.
+  std::atomic<int64_t> audio_overruns{0};
+  std::atomic<bool> audio_failed{false};  // the input could not be opened or stopped delivering
   std::atomic<bool> acquired{false};
   std::atomic<bool> recording{false}, recording_failed{false};
 };

@@ -26,7 +26,8 @@ inline constexpr std::array<std::string_view, 6> kEmotions = {
 
 // Head motion during a pose (a nod, a sway), as its largest excursion from the segment's start.
 struct HeadMotion {
-  Eigen::Vector3f rotation_deg = Eigen::Vector3f::Zero();  // about the face frame's X, Y, Z
+  // A rotation vector in degrees (axis times angle) in the face frame: +X turns the face down.
+  Eigen::Vector3f rotation_deg = Eigen::Vector3f::Zero();
   Eigen::Vector3f translation_mm = Eigen::Vector3f::Zero();
 };
 

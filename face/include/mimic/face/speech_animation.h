@@ -42,7 +42,9 @@ struct SpeechAnimationOptions {
   float expression = 1.0f;          // the emotion's expression, 0..1 of the library's
   // Visemes in running speech as a fraction of the library's, which are spoken alone and full.
   float articulation = 0.55f;
-  float nod_deg = 4.0f;     // the head's nod on a word of emphasis 1
+  // The head's nod on a word of emphasis 1: the library's "nod" pose's head rotation (under the
+  // emotion, else neutral) times this, or 4 degrees down without one.
+  float nod = 1.0f;
   float brow_raise = 0.5f;  // frontalis on a word of emphasis 1
   // The jaw's opening (fractions of its maximum) per second and per second squared: about
   // 150 mm/s and 4 m/s^2 at the chin.
@@ -68,8 +70,14 @@ class SpeechAnimation {
   // kNeckPivotMm. Allocates nothing.
   void Sample(double time_s, RigPose* pose, Eigen::Isometry3f* head) const;
   // What segment `index` aims for (its viseme under the emotion, articulation applied, without
-  // the expression): an activation per muscle, the jaw first. Empty for a segment with no shape.
+  // the expression): every muscle's contraction (the jaw first), then every bulge, then the tongue's
+  // tip up, tip forward, body up and body back (mm). Empty for a segment with no shape.
   const std::vector<float>& SegmentTarget(size_t index) const { return targets_[index]; }
+
+  // How much segment `index` shapes the face at `time_s`: its share of the dominance over the
+  // articulator it holds hardest (lips, jaw or tongue), 0..1. Its peak is the viseme's peak. 0 for a
+  // segment with no shape.
+  float Influence(size_t index, double time_s) const;
 
   // The table's rate: fine enough that linear interpolation between its rows is exact to the eye.
   static constexpr double kRateHz = 500.0;
@@ -82,6 +90,11 @@ class SpeechAnimation {
   double duration_s_ = 0.0;
   std::vector<float> table_;
   std::vector<std::vector<float>> targets_;
+  struct Dominance {
+    double centre_s = 0.0, plateau_half_s = 0.0;
+    std::array<float, 3> strength{};  // lips, jaw, tongue; zero for a segment with no shape
+  };
+  std::vector<Dominance> dominance_;  // per segment
 };
 
 // What the face shows, for checking speech animation: how far the lips at the middle of the mouth
