@@ -5,13 +5,14 @@ find_package(ALSA REQUIRED)
 
 # What the commands share and the tests reach: the capture simulator.
 mimic_add_library(app
-  SOURCES src/simulation.cc src/natnet_replay.cc src/frame_sequence.cc src/latency_histogram.cc src/session_recording.cc
+  SOURCES src/asset_dir.cc src/simulation.cc src/natnet_replay.cc src/frame_sequence.cc src/latency_histogram.cc
+    src/session_recording.cc
   PUBLIC_DEPS mimic::retarget mimic::tracking mimic::capture mimic::face mimic::core
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
+target_compile_definitions(mimic_app PRIVATE MIMIC_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 
 # The commands' rendering and video output, which the tests reach too; its headers are in src/.
 add_library(mimic_app_render
-  src/asset_dir.cc
   src/face_render.cc
   src/video_sink.cc
   src/retarget_render.cc
@@ -21,7 +22,6 @@ add_library(mimic_app_render
   src/alsa_duplex.cc)
 target_include_directories(mimic_app_render PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_options(mimic_app_render PRIVATE ${MIMIC_WARNING_FLAGS})
-target_compile_definitions(mimic_app_render PRIVATE MIMIC_SOURCE_ASSET_DIR="${PROJECT_SOURCE_DIR}/assets")
 target_link_libraries(mimic_app_render PUBLIC mimic::app mimic::retarget mimic::face mimic::viewer mimic::speech mimic::core
   PRIVATE nlohmann_json::nlohmann_json Threads::Threads ALSA::ALSA)
 

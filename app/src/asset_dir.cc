@@ -1,9 +1,9 @@
+#include "mimic/app/asset_dir.h"
+
 #include <unistd.h>
 
 #include <cstdlib>
 #include <system_error>
-
-#include "commands.h"
 
 namespace mimic::app {
 

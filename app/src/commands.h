@@ -6,6 +6,7 @@
 #include <iostream>
 #include <string>
 
+#include "mimic/app/asset_dir.h"
 #include "mimic/core/status.h"
 
 namespace CLI {
@@ -44,9 +45,5 @@ inline auto FailureReporter(std::string command, int* exit_code) {
     *exit_code = 1;
   };
 }
-
-// The folder of shipped assets (face model, bundled takes): $MIMIC_ASSETS, else next to an
-// installed binary, else the source tree it was built from.
-std::filesystem::path AssetDir();
 
 }  // namespace mimic::app

@@ -14,7 +14,9 @@
 #include <sstream>
 #include <unordered_set>
 
+#include "mimic/app/asset_dir.h"
 #include "mimic/face/animation.h"
+#include "mimic/face/pose_library.h"
 
 namespace mimic::app {
 namespace {
@@ -76,33 +78,6 @@ struct MuscleValue {
   float value;
 };
 
-struct Viseme {
-  const char* name;
-  std::vector<MuscleValue> muscles;
-};
-
-// The report's 14 visemes as muscle activations: how far the jaw opens, how much the lips round
-// (orbicularis oris), spread (risorius) or press (inner ring, mentalis).
-const std::vector<Viseme>& Visemes() {
-  static const std::vector<Viseme> kVisemes = {
-      {"A", {{"jaw", 0.45f}, {"risorius", 0.2f}}},
-      {"Ah", {{"jaw", 0.6f}}},
-      {"Aah", {{"jaw", 0.75f}, {"zygomatic_major", 0.1f}}},
-      {"E-K", {{"jaw", 0.3f}, {"risorius", 0.5f}}},
-      {"Oh", {{"jaw", 0.4f}, {"orbicularis_oris_outer", 0.5f}}},
-      {"Ooh-Q", {{"jaw", 0.15f}, {"orbicularis_oris_outer", 0.9f}, {"orbicularis_oris_inner", 0.3f}}},
-      {"B-M-P", {{"orbicularis_oris_inner", 0.6f}, {"mentalis", 0.3f}}},
-      {"D-T", {{"jaw", 0.2f}, {"risorius", 0.2f}}},
-      {"Ch-J-Sh", {{"jaw", 0.15f}, {"orbicularis_oris_outer", 0.6f}}},
-      {"F-V", {{"jaw", 0.1f}, {"depressor_labii_inferioris", 0.5f}}},
-      {"L-N", {{"jaw", 0.25f}}},
-      {"R", {{"jaw", 0.2f}, {"orbicularis_oris_outer", 0.4f}}},
-      {"S", {{"jaw", 0.08f}, {"risorius", 0.5f}}},
-      {"Th", {{"jaw", 0.2f}}},
-  };
-  return kVisemes;
-}
-
 struct Expression {
   const char* name;
   std::vector<MuscleValue> muscles;
@@ -124,15 +99,11 @@ const std::vector<Expression>& Expressions() {
 
 // The rig muscles a name stands for: itself, or both sides of a pair.
 Result<std::vector<uint32_t>> ResolveMuscle(const face::FaceRig& rig, std::string_view name) {
-  if (auto m = rig.FindMuscle(name)) return std::vector<uint32_t>{*m};
-  std::vector<uint32_t> sides;
-  for (const char* side : {"_l", "_r"}) {
-    if (auto m = rig.FindMuscle(std::string(name) + side)) sides.push_back(*m);
-  }
-  if (sides.empty())
+  std::vector<uint32_t> muscles = rig.FindMuscles(name);
+  if (muscles.empty())
     return NotFound("the rig has no muscle '" + std::string(name) +
                     "', which the simulated performance drives");
-  return sides;
+  return muscles;
 }
 
 // Per-muscle keys gathered in time order, then turned into tracks.
@@ -160,16 +131,22 @@ struct Performance {
 };
 
 Result<Performance> MakePerformance(const face::FaceRig& rig, double seconds, Random& random) {
-  // Every muscle a viseme uses is keyed at every viseme, so each returns to rest between uses.
+  // The report's 14 visemes as the shipped pose library has them (jaw and lip muscles). Every
+  // muscle a viseme uses is keyed at every viseme, so each returns to rest between uses.
+  auto library = face::ReadPoseLibrary(AssetDir() / "face" / "ict" / "poses.json", rig);
+  if (!library.ok()) return library.status();
   std::vector<std::vector<std::pair<uint32_t, float>>> visemes;
   std::vector<uint32_t> speech_muscles;
-  for (const Viseme& v : Visemes()) {
+  for (std::string_view name : face::kVisemes) {
+    const face::FacePose* pose = library->Find(name, "neutral");
+    if (pose == nullptr)
+      return NotFound("the shipped pose library has no viseme '" + std::string(name) + "'");
     auto& resolved = visemes.emplace_back();
-    for (const MuscleValue& mv : v.muscles) {
-      auto muscles = ResolveMuscle(rig, mv.muscle);
+    for (const auto& [muscle, value] : pose->contraction) {
+      auto muscles = ResolveMuscle(rig, muscle);
       if (!muscles.ok()) return muscles.status();
       for (uint32_t m : muscles.value()) {
-        resolved.emplace_back(m, mv.value);
+        resolved.emplace_back(m, value);
         if (std::find(speech_muscles.begin(), speech_muscles.end(), m) == speech_muscles.end())
           speech_muscles.push_back(m);
       }

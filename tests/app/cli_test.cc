@@ -1125,6 +1125,35 @@ TEST(MimicSpeechCli, SpeakRendersTheFaceToVideoWithTheAudioInSync) {
     obj_count += entry.path().extension() == ".obj";
   EXPECT_EQ(obj_count, size_t(frames));
 
+  // Both streams start at 0, and the video holds every frame.
+  std::FILE* probe =
+      ::popen(("ffprobe -v error -count_frames -show_entries stream=codec_type,start_time,nb_read_frames "
+               "-of csv=p=0 " +
+               Quote(video))
+                  .c_str(),
+              "r");
+  ASSERT_NE(probe, nullptr);
+  std::string streams;
+  char buf[256];
+  while (size_t n = std::fread(buf, 1, sizeof buf, probe)) streams.append(buf, n);
+  ::pclose(probe);
+  std::istringstream lines(streams);
+  std::string line;
+  int seen = 0;
+  while (std::getline(lines, line)) {
+    std::istringstream fields(line);
+    std::string type, start, count;
+    std::getline(fields, type, ',');
+    std::getline(fields, start, ',');
+    std::getline(fields, count, ',');
+    EXPECT_LT(std::abs(std::stod(start)), 1.0 / 30.0) << line;
+    if (type == "video") {
+      EXPECT_EQ(std::stoi(count), frames) << line;
+    }
+    seen += type == "video" || type == "audio";
+  }
+  EXPECT_EQ(seen, 2) << streams;
+
   const std::string decoded = (dir / "decoded.wav").string();
   ASSERT_EQ(std::system(("ffmpeg -hide_banner -loglevel error -y -i " + Quote(video) + " -ac 1 -ar " +
                          std::to_string(int(written->sample_rate)) + " " + Quote(decoded))
