@@ -1179,6 +1179,7 @@ TEST(MimicSpeechCli, SpeakRendersTheFaceToVideoWithTheAudioInSync) {
     if (sum > best) best = sum, best_lag = lag;
   }
   EXPECT_LT(std::abs(double(best_lag) / written->sample_rate), 1.0 / 30.0) << best_lag;
+  RecordProperty("soundtrack_lag_ms", std::to_string(1000.0 * best_lag / written->sample_rate));
 
   const CliRun frames_only =
       Mimic({"speak", "--wav", Speech("festival_rules.wav"), "--out", wav, "--video", video});

@@ -136,6 +136,8 @@ TEST(VisualSpeech, TheAngrySentenceClosesRoundsAndOpensWhereItsPhonesSay) {
   int bilabials = 0, rounded = 0;
   float open_jaw = 0.0f, close_jaw = 0.0f;
   int open_count = 0, close_count = 0;
+  float worst_gap = 0.0f, widest_rounded = 0.0f;
+  double worst_peak_s = 0.0;
   for (size_t k = 0; k < spoken.timeline.segments.size(); ++k) {
     const face::VisemeSegment& s = spoken.timeline.segments[k];
     const auto seen = Watch(spoken.animation, s.start_s, s.end_s);
@@ -144,10 +146,12 @@ TEST(VisualSpeech, TheAngrySentenceClosesRoundsAndOpensWhereItsPhonesSay) {
       gap = std::min(gap, m.lip_gap_mm), width = std::min(width, m.mouth_width_mm), jaw = std::max(jaw, j);
     if (s.viseme == "B-M-P" && s.end_s - s.start_s > 0.04) {
       ++bilabials;
+      worst_gap = std::max(worst_gap, gap);
       EXPECT_LT(gap, 1.0f) << "bilabial " << spoken.output.phones[k].label << " at " << s.start_s << " s";
     }
     if (s.viseme == "Ooh-Q" || s.viseme == "Oh") {
       ++rounded;
+      widest_rounded = std::max(widest_rounded, width);
       EXPECT_LT(width, neutral_width) << spoken.output.phones[k].label << " at " << s.start_s << " s";
     }
     if (s.viseme == "Aah" || s.viseme == "Ah" || s.viseme == "A") open_jaw += jaw, ++open_count;
@@ -155,6 +159,7 @@ TEST(VisualSpeech, TheAngrySentenceClosesRoundsAndOpensWhereItsPhonesSay) {
       close_jaw += jaw, ++close_count;
     if (s.viseme != "rest" && !s.viseme.empty()) {
       const double peak = mimic::testing::VisemePeakTime(spoken.animation, s, k);
+      worst_peak_s = std::max(worst_peak_s, std::abs(peak - 0.5 * (s.start_s + s.end_s)));
       EXPECT_LT(std::abs(peak - 0.5 * (s.start_s + s.end_s)), 0.04)
           << spoken.output.phones[k].label << " at " << s.start_s;
     }
@@ -164,6 +169,13 @@ TEST(VisualSpeech, TheAngrySentenceClosesRoundsAndOpensWhereItsPhonesSay) {
   ASSERT_GT(open_count, 0);
   ASSERT_GT(close_count, 0);
   EXPECT_GT(open_jaw / float(open_count), close_jaw / float(close_count) + 0.05f);
+  // The figures behind the checks, in the test report (--gtest_output=xml).
+  RecordProperty("worst_bilabial_gap_mm", std::to_string(worst_gap));
+  RecordProperty("neutral_mouth_width_mm", std::to_string(neutral_width));
+  RecordProperty("widest_rounded_mouth_mm", std::to_string(widest_rounded));
+  RecordProperty("open_vowel_jaw", std::to_string(open_jaw / float(open_count)));
+  RecordProperty("close_vowel_jaw", std::to_string(close_jaw / float(close_count)));
+  RecordProperty("worst_viseme_peak_offset_ms", std::to_string(worst_peak_s * 1000.0));
 }
 
 TEST(VisualSpeech, AStutteredWordShowsEveryRepetitionOnTheLips) {

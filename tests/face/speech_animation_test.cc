@@ -250,6 +250,11 @@ TEST(SpeechAnimation, TheSixEmotionsShowOnTheFace) {
       m.mouth_width_mm += f.mouth_width_mm / float(track.measures.size());
     }
   }
+  for (const auto& [emotion, m] : mean) {
+    RecordProperty(emotion + "_lip_corner_up_mm", std::to_string(m.lip_corner_up_mm));
+    RecordProperty(emotion + "_brow_up_mm", std::to_string(m.brow_up_mm));
+    RecordProperty(emotion + "_mouth_width_mm", std::to_string(m.mouth_width_mm));
+  }
   EXPECT_GT(mean["happiness"].lip_corner_up_mm, mean["neutral"].lip_corner_up_mm + 1.0f);
   EXPECT_GT(mean["happiness"].lip_corner_up_mm, mean["sadness"].lip_corner_up_mm + 2.0f);
   EXPECT_LT(before["sadness"].lip_corner_up_mm, before["neutral"].lip_corner_up_mm - 0.5f);
