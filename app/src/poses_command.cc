@@ -3,6 +3,7 @@
 // cleaned take, as a pose library that `mimic speak --poses` lays over the shipped one.
 #include <CLI/CLI.hpp>
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <iostream>
 #include <map>
@@ -11,6 +12,8 @@
 #include <sstream>
 
 #include "commands.h"
+#include "mimic/core/json_text.h"
+#include "mimic/core/text_file.h"
 #include "mimic/face/pose_library.h"
 #include "mimic/retarget/activation_solver.h"
 #include "mimic/retarget/retarget_take.h"
@@ -90,6 +93,24 @@ Result<std::vector<Segment>> TextGridSegments(const std::string& path, const std
   return segments;
 }
 
+// Where the audio a TextGrid segments started, in seconds from the recording's first marker frame:
+// a number, or the recording's audio.json (its offset_s, negative when the audio started first).
+Result<double> AudioOffset(const std::string& value) {
+  double number = 0.0;
+  const auto [end, error] = std::from_chars(value.data(), value.data() + value.size(), number);
+  if (error == std::errc() && end == value.data() + value.size() && std::isfinite(number)) return number;
+  auto text = ReadTextFile(value);
+  if (!text.ok())
+    return InvalidArgument("--audio-offset " + value + ": neither seconds nor a readable audio.json");
+  auto json = ParseJsonText(*text, value);
+  if (!json.ok()) return json.status();
+  if (!json->is_object() || !json->contains("offset_s") || !(*json)["offset_s"].is_number() ||
+      !std::isfinite((*json)["offset_s"].get<double>())) {
+    return InvalidArgument(value + ".offset_s: missing or not a finite number");
+  }
+  return (*json)["offset_s"].get<double>();
+}
+
 // The take's C3D events in time order: an event labelled X starts segment X, which ends at the next
 // event or at the end of the take. "X start" starts X as well; "X end" (or an unlabelled event)
 // ends the open segment and starts none, so start/end pairs and plain markers both work.
@@ -165,17 +186,22 @@ void AddExtractCommand(CLI::App& poses, int* exit_code) {
       "Solve the poses of a cleaned take's marked segments (visemes, FACS poses, head motions) into "
       "POSES.json. Each segment's pose is its apex: the frame whose driving markers are furthest from "
       "the neutral, solved as `mimic solve` solves it. Segments come from a TextGrid's interval tier "
-      "(every labelled interval, times from the take's first frame) or, with --segments EVENTS, from "
+      "(every labelled interval, its times those of the recorded audio: --audio-offset places them on the "
+      "take) or, with --segments EVENTS, from "
       "the C3D's events: an event X starts segment X, which ends at the next event or the take's "
       "end; 'X start' / 'X end' pairs bound a segment explicitly.");
   static TakeArgs take_args;
-  static std::string segments_path, tier_name, emotion = "neutral", out_path;
+  static std::string segments_path, tier_name, emotion = "neutral", out_path, audio_offset;
   AddTakeOptions(cmd, &take_args);
   cmd->add_option("--segments",
                   segments_path,
                   "S.TextGrid of the take's recorded audio, or EVENTS for the take's own C3D events")
       ->required();
   cmd->add_option("--tier", tier_name, "The TextGrid's interval tier; default: its first interval tier");
+  cmd->add_option("--audio-offset",
+                  audio_offset,
+                  "SECONDS or the recording's audio.json: where the TextGrid's audio started from the first "
+                  "marker frame (mimic live --audio-in records it); default 0");
   std::vector<std::string> emotions = {"neutral"};
   emotions.insert(emotions.end(), face::kEmotions.begin(), face::kEmotions.end());
   cmd->add_option("--emotion", emotion, "The emotion the poses are filed under")
@@ -185,8 +211,9 @@ void AddExtractCommand(CLI::App& poses, int* exit_code) {
   cmd->callback([exit_code] {
     const auto fail = FailureReporter("mimic poses extract", exit_code);
     const bool from_events = segments_path == kEventSegments;
-    if (from_events && !tier_name.empty())
-      return fail(InvalidArgument("--tier names a TextGrid tier; the segments are the take's events"));
+    if (from_events && (!tier_name.empty() || !audio_offset.empty()))
+      return fail(InvalidArgument(
+          "--tier and --audio-offset are for a TextGrid; the segments are the take's events"));
     auto inputs = LoadTakeInputs("mimic poses extract", take_args);
     if (!inputs.ok()) return fail(inputs.status());
     Session& take = inputs->take.session;
@@ -195,6 +222,18 @@ void AddExtractCommand(CLI::App& poses, int* exit_code) {
     auto segments_or =
         from_events ? EventSegments(take, rate, take_args.take) : TextGridSegments(segments_path, tier_name);
     if (!segments_or.ok()) return fail(segments_or.status());
+    if (!from_events) {
+      // Audio time to take time: the audio's start on the recording's clock, less the frames a
+      // trimmed take no longer begins with.
+      double offset_s = 0.0;
+      if (!audio_offset.empty()) {
+        auto read = AudioOffset(audio_offset);
+        if (!read.ok()) return fail(read.status());
+        offset_s = *read;
+      }
+      offset_s -= double(take.first_frame_number - 1) / rate;
+      for (Segment& segment : *segments_or) segment.start_s += offset_s, segment.end_s += offset_s;
+    }
     const std::vector<Segment>& segments = *segments_or;
     const std::string& segments_source = from_events ? take_args.take : segments_path;
 

@@ -1,7 +1,9 @@
 #include "video_sink.h"
 
+#include <sys/wait.h>
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdlib>
 #include <iomanip>
 #include <sstream>
@@ -38,8 +40,11 @@ Result<std::unique_ptr<VideoSink>> VideoSink::Open(
     const std::string command =
         "ffmpeg -hide_banner -loglevel error -y -f rawvideo -pix_fmt rgba -s " + std::to_string(width) + "x" +
         std::to_string(height) + " -r " + std::to_string(fps) + " -i - " +
-        (audio.empty() ? std::string() : "-i " + Quoted(audio.string()) + " -c:a aac -b:a 160k ") +
-        "-c:v libx264 -pix_fmt yuv420p -movflags +faststart " + Quoted(out.string());
+        (audio.empty() ? std::string() : "-i " + Quoted("file:" + audio.string()) + " -c:a aac -b:a 160k ") +
+        "-c:v libx264 -pix_fmt yuv420p -movflags +faststart " + Quoted("file:" + out.string());
+    // An ffmpeg that stops early (a bad path, a full disk) must become an error from Write, not a
+    // SIGPIPE that ends mimic without a word.
+    std::signal(SIGPIPE, SIG_IGN);
     sink->pipe_ = popen(command.c_str(), "w");
     if (sink->pipe_ == nullptr) return IoError("cannot start ffmpeg for " + out.string());
   } else {
@@ -71,8 +76,14 @@ Status VideoSink::Close() {
   if (pipe_ == nullptr) return Status::Ok();
   const int status = pclose(pipe_);
   pipe_ = nullptr;
-  if (status != 0)
-    return IoError(out_.string() + ": ffmpeg failed (exit status " + std::to_string(status) + ")");
+  if (status != 0) {
+    std::error_code ec;
+    std::filesystem::remove(out_, ec);  // a partial file is no video
+    return IoError(out_.string() + ": ffmpeg failed (" +
+                   (WIFEXITED(status) ? "exit status " + std::to_string(WEXITSTATUS(status))
+                                      : std::string("killed by a signal")) +
+                   ")");
+  }
   return Status::Ok();
 }
 

@@ -27,12 +27,12 @@ Result<face::SpeechTimeline> VisemeTimeline(const speech::Utterance& utterance,
   for (size_t w = 0; w < utterance.words.size(); ++w) {
     const speech::Word& word = utterance.words[w];
     timeline.words.push_back({word.start, word.end, word_emphasis.empty() ? 0.0f : word_emphasis[w]});
+    // The last primary-stressed vowel: a stuttered word's repetitions come before its own.
     int stressed = -1;
     for (size_t p = word.first_phone; p < word.phone_end; ++p) {
       const speech::PhoneInfo& info = utterance.phones[p].info;
       if (info.phone_class != speech::PhoneClass::kVowel) continue;
-      if (stressed < 0 || (info.stress == 1 && utterance.phones[size_t(stressed)].info.stress != 1))
-        stressed = int(p);
+      if (stressed < 0 || info.stress == 1) stressed = int(p);
     }
     if (stressed >= 0) timeline.segments[size_t(stressed)].stressed = true;
   }

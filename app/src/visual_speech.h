@@ -18,8 +18,8 @@
 namespace mimic::app {
 
 // Every phone as a viseme segment (pauses as "rest"), every word with its emphasis (one per
-// utterance word, or none), the stressed vowel of each word marked (its primary-stressed vowel,
-// else its first).
+// utterance word, or none), the stressed vowel of each word marked (its last primary-stressed
+// vowel, else its first).
 Result<face::SpeechTimeline> VisemeTimeline(const speech::Utterance& utterance,
                                             std::span<const float> word_emphasis);
 

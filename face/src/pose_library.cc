@@ -161,9 +161,9 @@ json PoseJson(const FacePose& pose, bool with_name) {
                    {"translation_mm", vec(pose.head->translation_mm)}};
   }
   if (pose.lip_dominance != 1.0f || pose.jaw_dominance != 1.0f || pose.tongue_dominance != 1.0f) {
-    out["dominance"] = {{"lips", Rounded(pose.lip_dominance)},
-                        {"jaw", Rounded(pose.jaw_dominance)},
-                        {"tongue", Rounded(pose.tongue_dominance)}};
+    // Unrounded: any positive value reads back, however small.
+    out["dominance"] = {
+        {"lips", pose.lip_dominance}, {"jaw", pose.jaw_dominance}, {"tongue", pose.tongue_dominance}};
   }
   if (pose.end_s > 0.0) out["segment_s"] = {Rounded(pose.start_s), Rounded(pose.end_s)};
   if (pose.frame >= 0) out["frame"] = pose.frame;
@@ -188,16 +188,13 @@ const EmotionStyle* PoseLibrary::FindStyle(std::string_view emotion) const {
 }
 
 void PoseLibrary::Merge(const PoseLibrary& other) {
-  for (const FacePose& pose : other.poses) {
-    auto same = std::find_if(poses.begin(), poses.end(), [&](const FacePose& p) {
-      return p.name == pose.name && p.emotion == pose.emotion;
-    });
-    if (same != poses.end()) {
-      *same = pose;
-    } else {
-      poses.push_back(pose);
-    }
-  }
+  // A name `other` has replaces every pose of that name here: its emotional variants belong to
+  // the face they were made for, so only those `other` brings itself are kept.
+  std::erase_if(poses, [&](const FacePose& p) {
+    return std::any_of(
+        other.poses.begin(), other.poses.end(), [&](const FacePose& o) { return o.name == p.name; });
+  });
+  poses.insert(poses.end(), other.poses.begin(), other.poses.end());
   for (const EmotionStyle& style : other.styles) {
     auto same = std::find_if(
         styles.begin(), styles.end(), [&](const EmotionStyle& s) { return s.emotion == style.emotion; });
@@ -279,8 +276,8 @@ std::string PoseLibraryJson(const PoseLibrary& library) {
     json emotions = json::object();
     for (const EmotionStyle& style : library.styles) {
       emotions[style.emotion] = {{"expression", PoseJson(style.expression, false)},
-                                 {"jaw_scale", Rounded(style.jaw_scale)},
-                                 {"lip_scale", Rounded(style.lip_scale)}};
+                                 {"jaw_scale", style.jaw_scale},
+                                 {"lip_scale", style.lip_scale}};
       emotions[style.emotion]["expression"].erase("emotion");
     }
     doc["emotions"] = std::move(emotions);

@@ -84,6 +84,23 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
     return InvalidArgument("speech animation: unknown emotion '" + options.emotion + "'");
   if (!(timeline.duration_s > 0.0) || timeline.duration_s > 3600.0)
     return InvalidArgument("speech animation: the duration must be within (0, 3600] s");
+  const auto within = [](float v, float low, float high) { return v >= low && v <= high; };
+  if (!within(options.expression, 0.0f, 1.0f) || !within(options.articulation, 0.0f, 2.0f) ||
+      !within(options.nod, 0.0f, 10.0f) || !within(options.brow_raise, 0.0f, 1.0f) ||
+      !within(options.jaw_max_speed, 1e-3f, 1e3f) || !within(options.jaw_max_acceleration, 1e-3f, 1e5f)) {
+    return InvalidArgument(
+        "speech animation: expression and brow raise must be within [0, 1], articulation [0, 2], nod [0, "
+        "10], "
+        "the jaw's speed and acceleration positive");
+  }
+  for (size_t w = 0; w < timeline.words.size(); ++w) {
+    const SpokenWord& word = timeline.words[w];
+    if (!(word.start_s >= 0.0 && word.end_s >= word.start_s && word.end_s <= timeline.duration_s + 1.0) ||
+        !within(word.emphasis, 0.0f, 1.0f)) {
+      return InvalidArgument("speech animation: word " + std::to_string(w + 1) +
+                             ": times must lie within the utterance and emphasis within [0, 1]");
+    }
+  }
   const auto& muscles = rig.muscles();
   const size_t m_count = muscles.size();
   const size_t tongue0 = 2 * m_count, blink = tongue0 + 4, gaze_yaw = blink + 1, gaze_pitch = blink + 2,
@@ -117,8 +134,11 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
     const VisemeSegment& segment = timeline.segments[i];
     const std::string where = "speech animation: segment " + std::to_string(i + 1) + " ('" + segment.viseme +
                               "', " + std::to_string(segment.start_s) + " s)";
-    if (!(segment.end_s > segment.start_s) || segment.start_s < previous_end - 1e-6)
-      return InvalidArgument(where + ": segments must have positive length and be in time order");
+    if (!(segment.end_s > segment.start_s) || !(segment.start_s >= previous_end - 1e-6) ||
+        !(segment.end_s <= timeline.duration_s + 1.0)) {
+      return InvalidArgument(
+          where + ": segments must have positive length, be in time order and lie within the utterance");
+    }
     previous_end = segment.end_s;
     if (segment.viseme.empty()) continue;
     std::vector<float>& target = animation.targets_[i];
@@ -154,6 +174,7 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
                        dominance,
                        segment.viseme == "B-M-P",
                        &target});
+    animation.dominance_[i] = {planned.back().centre_s, planned.back().plateau_half_s, dominance};
   }
 
   const size_t rows = size_t(std::ceil(timeline.duration_s * kRateHz)) + 1;
@@ -186,15 +207,6 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
     closure[r] = closing / total[kLips];
   }
 
-  const auto& tongue = rig.definition().tongue;
-  const size_t jaw =
-      size_t(std::find_if(muscles.begin(), muscles.end(), [](const Muscle& m) { return m.rigid; }) -
-             muscles.begin());
-  if (jaw < m_count) LimitWithoutLag(&columns[jaw], options.jaw_max_speed, options.jaw_max_acceleration, dt);
-  for (size_t k = 0; k < 4; ++k) {
-    LimitWithoutLag(&columns[tongue0 + k], tongue.max_speed_mm_s, tongue.max_acceleration_mm_s2, dt);
-  }
-
   // The expression underneath; a bilabial's seal wins over it on the lower face.
   if (style) {
     for (auto& a : scratch.muscles) a = {};
@@ -209,6 +221,20 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
         }
       }
     }
+  }
+
+  // The jaw and tongue within their limits, on what they are finally asked to do (the expression
+  // included).
+  const auto& tongue = rig.definition().tongue;
+  const size_t jaw =
+      size_t(std::find_if(muscles.begin(), muscles.end(), [](const Muscle& m) { return m.rigid; }) -
+             muscles.begin());
+  if (jaw < m_count) {
+    for (float& v : columns[jaw]) v = std::clamp(v, 0.0f, 1.0f);
+    LimitWithoutLag(&columns[jaw], options.jaw_max_speed, options.jaw_max_acceleration, dt);
+  }
+  for (size_t k = 0; k < 4; ++k) {
+    LimitWithoutLag(&columns[tongue0 + k], tongue.max_speed_mm_s, tongue.max_acceleration_mm_s2, dt);
   }
 
   // Emphasis: the brows rise over the word and the head nods onto its stressed vowel.
@@ -273,7 +299,7 @@ Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
 
 void SpeechAnimation::Sample(double time_s, RigPose* pose, Eigen::Isometry3f* head) const {
   const size_t rows = table_.size() / channels_;
-  const double x = std::clamp(time_s, 0.0, duration_s_) * kRateHz;
+  const double x = (time_s >= 0.0 ? std::min(time_s, duration_s_) : 0.0) * kRateHz;  // NaN: the start
   const size_t r0 = std::min(rows - 1, size_t(x));
   const size_t r1 = std::min(rows - 1, r0 + 1);
   const float f = float(x - double(r0));

@@ -272,32 +272,22 @@ constexpr std::array kXSampaConsonantVisemes = {
     VisemeOf{"?\\", ""},       VisemeOf{"h", ""},          VisemeOf{"h\\", ""},
     VisemeOf{"?", ""},
 };
-// X-SAMPA and IPA vowels by their first letter, in the same order: front spread, front rounded,
-// central and back rounded, open front, open back, mid back rounded, and the central mid ones.
-constexpr std::string_view kXSampaVowelLetters =
-    "iIeE1M"
-    "yY29"
-    "u}U"
-    "{"
-    "aA&"
-    "oOQ0"
-    "@83V67";
-constexpr std::u32string_view kIpaVowelLetters =
-    U"iɪeɛɨɯ"
-    U"yʏøœ"
-    U"uʉʊ"
-    U"æ"
-    U"aɑɶ"
-    U"oɔɒ"
-    U"əɘɜʌɐɤ";
+// X-SAMPA and IPA vowels by their first letter, group by group: front spread, front rounded, close
+// back rounded, "cat", open, mid rounded, and the central mid ones.
 constexpr std::array<std::string_view, 7> kVowelGroupVisemes = {
     "E-K", "Ooh-Q", "Ooh-Q", "A", "Aah", "Oh", "Ah"};
-constexpr std::array<size_t, 7> kVowelGroupEnds = {6, 10, 13, 14, 17, 21, 27};
+constexpr std::array<std::string_view, 7> kXSampaVowelGroups = {
+    "iIeE1M", "yY29", "u}U", "{", "aA&", "oOQ0", "@83V67"};
+constexpr std::array<std::u32string_view, 7> kIpaVowelGroups = {
+    U"iɪeɛɨɯ", U"yʏøœ", U"uʉʊ", U"æ", U"aɑɶ", U"oɔɒɵ", U"əɘɜɞʌɐɤ"};
 
-std::string_view VowelGroupViseme(size_t letter_index) {
-  size_t group = 0;
-  while (letter_index >= kVowelGroupEnds[group]) ++group;
-  return kVowelGroupVisemes[group];
+// The viseme of the group holding `letter`; a central vowel's (Ah) for one in none.
+template <typename Char>
+std::string_view VowelViseme(const std::array<std::basic_string_view<Char>, 7>& groups, Char letter) {
+  for (size_t g = 0; g < groups.size(); ++g) {
+    if (groups[g].find(letter) != std::basic_string_view<Char>::npos) return kVowelGroupVisemes[g];
+  }
+  return "Ah";
 }
 
 // IPA consonants by their first code point, affricates by their second (tʃ, ts).
@@ -335,7 +325,7 @@ std::string_view XSampaViseme(std::string_view label) {
   }
   if (base.find('`') != std::string_view::npos) return "R";
   if (base == "@L") return "L-N";
-  return VowelGroupViseme(kXSampaVowelLetters.find(base.front()));
+  return VowelViseme(kXSampaVowelGroups, base.front());
 }
 
 std::string_view IpaViseme(std::string_view label) {
@@ -351,12 +341,10 @@ std::string_view IpaViseme(std::string_view label) {
     base += c;
   }
   const char32_t first = base.front();
-  if (const size_t vowel = kIpaVowelLetters.find(first); vowel != std::u32string_view::npos) {
-    return rhotic ? "R" : VowelGroupViseme(vowel);
-  }
   if (first == U'ɚ' || first == U'ɝ') return "R";
   if (first == U'ᵻ') return "E-K";
   if (first == U'ᵿ') return "Ooh-Q";
+  if (In(kIpaVowels, first)) return rhotic ? "R" : VowelViseme(kIpaVowelGroups, first);
   // An affricate shows its release: tʃ dʒ as /Ch-J-Sh/, ts dz as /S/; pf keeps its closure.
   const char32_t shape = base.size() == 2 && first != U'p' ? base[1] : first;
   for (const auto& [letters, viseme] : kIpaConsonantVisemes) {
@@ -444,7 +432,8 @@ Result<std::string_view> VisemeOfPhone(std::string_view label, PhoneSet set) {
     case PhoneSet::kArpabet: {
       std::string base = AsciiLower(trimmed);
       if (base.back() >= '0' && base.back() <= '9') base.pop_back();
-      return *FindViseme(kArpabetVisemes, base);
+      if (auto viseme = FindViseme(kArpabetVisemes, base)) return *viseme;
+      return NotFound("ARPAbet phone '" + std::string(trimmed) + "' has no viseme");
     }
     case PhoneSet::kXSampa: return XSampaViseme(trimmed);
     case PhoneSet::kIpa: return IpaViseme(trimmed);

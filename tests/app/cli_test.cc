@@ -767,6 +767,31 @@ TEST(MimicPosesCli, ExtractSolvesEachSegmentAsSolveDoes) {
     EXPECT_EQ(pose->frame, library->Find(name, "happiness")->frame) << name;
     EXPECT_EQ(pose->contraction, library->Find(name, "happiness")->contraction) << name;
   }
+
+  // A TextGrid of the recorded audio, which started 0.25 s before the first marker frame: the
+  // recording's audio.json puts its segments back on the take, the same frames as above.
+  const std::string audio_json = (dir / "audio.json").string();
+  { std::ofstream(audio_json) << R"({"offset_s": -0.25, "sample_rate": 48000})"; }
+  const std::string audio_grid =
+      WriteSegments(dir,
+                    "audio.TextGrid",
+                    {{"visemes", {{"", 0.75}, {"Ah", 1.75}, {"Ooh-Q", 2.55}, {"B-M-P", 3.25}, {"", 4.0}}}});
+  const std::string shifted = (dir / "shifted.json").string();
+  const CliRun from_audio =
+      Mimic(ExtractArgs(take,
+                        markerset,
+                        audio_grid,
+                        shifted,
+                        {"--tier", "visemes", "--emotion", "happiness", "--audio-offset", audio_json}));
+  ASSERT_EQ(from_audio.exit_code, 0) << from_audio.output;
+  auto shifted_library = mimic::face::ReadPoseLibrary(shifted, rig);
+  ASSERT_TRUE(shifted_library.ok()) << shifted_library.status().ToString();
+  for (const auto& [name, start_s, end_s] : spans) {
+    const mimic::face::FacePose* pose = shifted_library->Find(name, "happiness");
+    ASSERT_NE(pose, nullptr) << name;
+    EXPECT_NEAR(pose->start_s, start_s, 1e-6) << name;
+    EXPECT_EQ(pose->frame, library->Find(name, "happiness")->frame) << name;
+  }
 }
 
 TEST(MimicPosesCli, ExtractNamesWhatIsWrong) {

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 #include "mimic/speech/audio.h"
 #include "mimic/speech/expressive.h"
@@ -78,40 +79,26 @@ speech::ProsodyOptions Anger() {
 }
 
 TEST(VisualSpeech, EveryPhoneSetMapsToTheReportsVisemes) {
-  const std::vector<std::pair<std::string, speech::PhoneSet>> phones = {{"p", speech::PhoneSet::kArpabet},
-                                                                        {"UW1", speech::PhoneSet::kArpabet},
-                                                                        {"hh", speech::PhoneSet::kArpabet},
-                                                                        {"sil", speech::PhoneSet::kArpabet},
-                                                                        {"'oU", speech::PhoneSet::kXSampa},
-                                                                        {"tS", speech::PhoneSet::kXSampa},
-                                                                        {"D", speech::PhoneSet::kXSampa},
-                                                                        {"n=", speech::PhoneSet::kXSampa},
-                                                                        {"3`", speech::PhoneSet::kXSampa},
-                                                                        {"ˈoʊ", speech::PhoneSet::kIpa},
-                                                                        {"tʃ", speech::PhoneSet::kIpa},
-                                                                        {"ð", speech::PhoneSet::kIpa},
-                                                                        {"ɑː", speech::PhoneSet::kIpa},
-                                                                        {"ɚ", speech::PhoneSet::kIpa},
-                                                                        {"m", speech::PhoneSet::kIpa}};
-  const std::vector<std::string> expected = {"B-M-P",
-                                             "Ooh-Q",
-                                             "",
-                                             "rest",
-                                             "Oh",
-                                             "Ch-J-Sh",
-                                             "Th",
-                                             "L-N",
-                                             "R",
-                                             "Oh",
-                                             "Ch-J-Sh",
-                                             "Th",
-                                             "Aah",
-                                             "R",
-                                             "B-M-P"};
-  for (size_t i = 0; i < phones.size(); ++i) {
-    auto viseme = speech::VisemeOfPhone(phones[i].first, phones[i].second);
-    ASSERT_TRUE(viseme.ok()) << phones[i].first << ": " << viseme.status().ToString();
-    EXPECT_EQ(*viseme, expected[i]) << phones[i].first;
+  using speech::PhoneSet;
+  const std::vector<std::tuple<std::string, PhoneSet, std::string>> phones = {
+      {"p", PhoneSet::kArpabet, "B-M-P"}, {"UW1", PhoneSet::kArpabet, "Ooh-Q"},
+      {"hh", PhoneSet::kArpabet, ""},     {"sil", PhoneSet::kArpabet, "rest"},
+      {"AE1", PhoneSet::kArpabet, "A"},   {"AX", PhoneSet::kArpabet, "Ah"},
+      {"'oU", PhoneSet::kXSampa, "Oh"},   {"tS", PhoneSet::kXSampa, "Ch-J-Sh"},
+      {"D", PhoneSet::kXSampa, "Th"},     {"n=", PhoneSet::kXSampa, "L-N"},
+      {"3`", PhoneSet::kXSampa, "R"},     {"@", PhoneSet::kXSampa, "Ah"},
+      {"{", PhoneSet::kXSampa, "A"},      {"0", PhoneSet::kXSampa, "Oh"},
+      {"ˈoʊ", PhoneSet::kIpa, "Oh"},      {"tʃ", PhoneSet::kIpa, "Ch-J-Sh"},
+      {"ð", PhoneSet::kIpa, "Th"},        {"ɑː", PhoneSet::kIpa, "Aah"},
+      {"ɚ", PhoneSet::kIpa, "R"},         {"m", PhoneSet::kIpa, "B-M-P"},
+      {"ə", PhoneSet::kIpa, "Ah"},        {"ɵ", PhoneSet::kIpa, "Oh"},
+      {"ɞ", PhoneSet::kIpa, "Ah"},        {"æ", PhoneSet::kIpa, "A"},
+      {"ts", PhoneSet::kIpa, "S"},        {"ʔ", PhoneSet::kIpa, ""},
+      {"iː", PhoneSet::kIpa, "E-K"}};
+  for (const auto& [label, set, expected] : phones) {
+    auto viseme = speech::VisemeOfPhone(label, set);
+    ASSERT_TRUE(viseme.ok()) << label << ": " << viseme.status().ToString();
+    EXPECT_EQ(*viseme, expected) << label;
   }
   EXPECT_FALSE(speech::VisemeOfPhone("xx", speech::PhoneSet::kArpabet).ok());
   // Every phone of the fixtures' segmentations lands on one of the fourteen (or rest, or none).
@@ -137,7 +124,7 @@ TEST(VisualSpeech, TheAngrySentenceClosesRoundsAndOpensWhereItsPhonesSay) {
   float open_jaw = 0.0f, close_jaw = 0.0f;
   int open_count = 0, close_count = 0;
   float worst_gap = 0.0f, widest_rounded = 0.0f;
-  double worst_peak_s = 0.0;
+  double worst_peak_s = 0.0, worst_face_peak_s = 0.0;
   for (size_t k = 0; k < spoken.timeline.segments.size(); ++k) {
     const face::VisemeSegment& s = spoken.timeline.segments[k];
     const auto seen = Watch(spoken.animation, s.start_s, s.end_s);
@@ -157,6 +144,27 @@ TEST(VisualSpeech, TheAngrySentenceClosesRoundsAndOpensWhereItsPhonesSay) {
     if (s.viseme == "Aah" || s.viseme == "Ah" || s.viseme == "A") open_jaw += jaw, ++open_count;
     if (s.viseme == "E-K" && spoken.output.phones[k].info.phone_class == speech::PhoneClass::kVowel)
       close_jaw += jaw, ++close_count;
+    // On the face itself, after the jaw's limits: the middle of a bilabial's closure, and of a full
+    // open vowel's widest jaw (within 2 % of its range), sit at the phone's centre. A weak vowel
+    // (the schwa of "impose") has no jaw peak of its own: its neighbours carry it.
+    const bool bilabial = s.viseme == "B-M-P";
+    const bool open = (s.viseme == "Aah" || s.viseme == "Ah" || s.viseme == "A") &&
+                      !spoken.output.phones[k].info.weak_vowel;
+    if (bilabial || open) {
+      const double from = s.start_s - 0.05;
+      const auto around = Watch(spoken.animation, from, s.end_s + 0.05);
+      float widest = 0.0f;
+      for (const auto& [m, j] : around) widest = std::max(widest, j);
+      double first = INFINITY, last = -INFINITY;
+      for (size_t i = 0; i < around.size(); ++i) {
+        const bool at_peak =
+            bilabial ? around[i].first.lip_gap_mm < 1.0f : around[i].second >= widest - 0.02f;
+        if (at_peak) first = std::min(first, from + i / 240.0), last = std::max(last, from + i / 240.0);
+      }
+      const double offset = std::abs(0.5 * (first + last) - 0.5 * (s.start_s + s.end_s));
+      worst_face_peak_s = std::max(worst_face_peak_s, offset);
+      EXPECT_LT(offset, 0.04) << spoken.output.phones[k].label << " at " << s.start_s << " s, on the face";
+    }
     if (s.viseme != "rest" && !s.viseme.empty()) {
       const double peak = mimic::testing::VisemePeakTime(spoken.animation, s, k);
       worst_peak_s = std::max(worst_peak_s, std::abs(peak - 0.5 * (s.start_s + s.end_s)));
@@ -176,6 +184,7 @@ TEST(VisualSpeech, TheAngrySentenceClosesRoundsAndOpensWhereItsPhonesSay) {
   RecordProperty("open_vowel_jaw", std::to_string(open_jaw / float(open_count)));
   RecordProperty("close_vowel_jaw", std::to_string(close_jaw / float(close_count)));
   RecordProperty("worst_viseme_peak_offset_ms", std::to_string(worst_peak_s * 1000.0));
+  RecordProperty("worst_closure_or_jaw_peak_offset_ms", std::to_string(worst_face_peak_s * 1000.0));
 }
 
 TEST(VisualSpeech, AStutteredWordShowsEveryRepetitionOnTheLips) {

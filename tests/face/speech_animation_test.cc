@@ -143,10 +143,16 @@ TEST(PoseLibrary, ACapturedPoseReplacesTheShippedOne) {
   au12.name = "AU12";
   au12.contraction = {{"zygomatic_major", 1.0f}};
   captured.poses = {aah, au12};
+  ASSERT_NE(library.Find("Aah", "anger"), nullptr);
+  const size_t aah_poses = size_t(std::count_if(
+      library.poses.begin(), library.poses.end(), [](const FacePose& p) { return p.name == "Aah"; }));
   const size_t before = library.poses.size();
   library.Merge(captured);
-  EXPECT_EQ(library.poses.size(), before + 1);
+  // The actor's neutral /Aah/ replaces the shipped one and its shipped emotional variants.
+  EXPECT_EQ(library.poses.size(), before - aah_poses + 2);
   EXPECT_FLOAT_EQ(library.Find("Aah", "neutral")->contraction.at("jaw"), 0.2f);
+  EXPECT_EQ(library.Find("Aah", "anger"), nullptr);
+  EXPECT_NE(library.Find("A", "anger"), nullptr);
   RigPose pose = ShippedIctRig().NeutralPose();
   ApplyFacePose(ShippedIctRig(), *library.Find("AU12", "neutral"), &pose);
   const FacePose back = FacePoseFromRigPose(ShippedIctRig(), pose);
@@ -205,34 +211,38 @@ TEST(SpeechAnimation, EachVisemePeaksWithin40MsOfItsSegmentsCentre) {
   }
 }
 
-TEST(SpeechAnimation, JawAndTongueMoveWithinTheirLimits) {
+TEST(SpeechAnimation, JawAndTongueMoveWithinTheirLimitsUnderEveryEmotion) {
   SpeechAnimationOptions options;
-  const SpeechAnimation animation = Build(Syllables(kSentence));
   const FaceRig& rig = ShippedIctRig();
-  RigPose pose = rig.NeutralPose();
-  Eigen::Isometry3f head;
-  const double dt = 1.0 / SpeechAnimation::kRateHz;
-  std::vector<float> jaw, tip;
-  for (double t = 0.0; t <= animation.duration_s(); t += dt) {
-    animation.Sample(t, &pose, &head);
-    jaw.push_back(pose.muscles[0].contraction);
-    tip.push_back(pose.tongue.tip_up_mm);
+  for (std::string_view emotion :
+       {"neutral", "happiness", "sadness", "disgust", "anger", "surprise", "fear"}) {
+    SCOPED_TRACE(emotion);
+    const SpeechAnimation animation = Build(Syllables(kSentence), std::string(emotion));
+    RigPose pose = rig.NeutralPose();
+    Eigen::Isometry3f head;
+    const double dt = 1.0 / SpeechAnimation::kRateHz;
+    std::vector<float> jaw, tip;
+    for (double t = 0.0; t <= animation.duration_s(); t += dt) {
+      animation.Sample(t, &pose, &head);
+      jaw.push_back(pose.muscles[0].contraction);
+      tip.push_back(pose.tongue.tip_up_mm);
+    }
+    const auto& tongue = rig.definition().tongue;
+    // From one row to the next, speed and acceleration (second differences).
+    const size_t k = 1;
+    const double h = dt;
+    for (size_t i = 2 * k; i < jaw.size(); ++i) {
+      ASSERT_LE(std::abs(jaw[i] - jaw[i - 1]) / dt, options.jaw_max_speed * 1.01) << i;
+      ASSERT_LE(std::abs(tip[i] - tip[i - 1]) / dt, tongue.max_speed_mm_s * 1.01) << i;
+      ASSERT_LE(std::abs(jaw[i] - 2 * jaw[i - k] + jaw[i - 2 * k]) / (h * h),
+                options.jaw_max_acceleration * 1.01)
+          << i;
+      ASSERT_LE(std::abs(tip[i] - 2 * tip[i - k] + tip[i - 2 * k]) / (h * h),
+                tongue.max_acceleration_mm_s2 * 1.01)
+          << i;
+    }
+    EXPECT_GT(*std::max_element(tip.begin(), tip.end()), 2.0f);  // the tongue does rise for D-T and L-N
   }
-  const auto& tongue = rig.definition().tongue;
-  // From one row to the next, speed and acceleration (second differences).
-  const size_t k = 1;
-  const double h = dt;
-  for (size_t i = 2 * k; i < jaw.size(); ++i) {
-    ASSERT_LE(std::abs(jaw[i] - jaw[i - 1]) / dt, options.jaw_max_speed * 1.01) << i;
-    ASSERT_LE(std::abs(tip[i] - tip[i - 1]) / dt, tongue.max_speed_mm_s * 1.01) << i;
-    ASSERT_LE(std::abs(jaw[i] - 2 * jaw[i - k] + jaw[i - 2 * k]) / (h * h),
-              options.jaw_max_acceleration * 1.01)
-        << i;
-    ASSERT_LE(std::abs(tip[i] - 2 * tip[i - k] + tip[i - 2 * k]) / (h * h),
-              tongue.max_acceleration_mm_s2 * 1.01)
-        << i;
-  }
-  EXPECT_GT(*std::max_element(tip.begin(), tip.end()), 2.0f);  // the tongue does rise for D-T and L-N
 }
 
 TEST(SpeechAnimation, TheSixEmotionsShowOnTheFace) {

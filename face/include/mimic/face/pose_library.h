@@ -66,8 +66,10 @@ struct PoseLibrary {
   // The pose named `name` under `emotion`; nullptr when there is none.
   const FacePose* Find(std::string_view name, std::string_view emotion) const;
   const EmotionStyle* FindStyle(std::string_view emotion) const;
-  // Poses of `other` replace those of the same name and emotion here, and the rest are added; its
-  // styles likewise. A captured actor's own visemes over the shipped ones.
+  // A captured actor's own visemes over the shipped ones: every name `other` has replaces all
+  // poses of that name here, under every emotion (the shipped emotional variants of a viseme the
+  // actor gave do not fit the actor's face), and the rest are added. Its styles replace those of
+  // the same emotion.
   void Merge(const PoseLibrary& other);
 };
 

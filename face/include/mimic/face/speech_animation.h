@@ -83,6 +83,7 @@ class SpeechAnimation {
   static constexpr double kRateHz = 500.0;
 
  private:
+  SpeechAnimation() = default;
   // Per row: contractions and bulges of every muscle, the tongue's four values, blink, gaze yaw
   // and pitch, head pitch, yaw and roll.
   size_t channels_ = 0;
