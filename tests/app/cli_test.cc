@@ -21,7 +21,9 @@
 #include "mimic/face/animation.h"
 #include "mimic/face/obj_mesh.h"
 #include "mimic/face/pose_library.h"
+#include "mimic/face/speech_animation.h"
 #include "mimic/speech/audio.h"
+#include "mimic/speech/phones.h"
 #include "mimic/speech/textgrid.h"
 #include "mimic/speech/utterance.h"
 #include "mimic/viewer/image.h"
@@ -1118,7 +1120,7 @@ TEST(MimicSpeechCli, FeedbackRunsLiveAndStatesItsLatency) {
 TEST(MimicSpeechCli, SpeakRendersTheFaceToVideoWithTheAudioInSync) {
   mimic::testing::TempDir dir;
   const std::string wav = (dir / "anger.wav").string(), video = (dir / "anger.mp4").string();
-  const std::string objs = (dir / "objs").string();
+  const std::string objs = (dir / "objs").string(), grid = (dir / "anger.TextGrid").string();
   const CliRun run = Mimic({"speak",
                             "--wav",
                             Speech("festival_rules.wav"),
@@ -1139,7 +1141,9 @@ TEST(MimicSpeechCli, SpeakRendersTheFaceToVideoWithTheAudioInSync) {
                             "--view",
                             "three-quarter",
                             "--obj-dir",
-                            objs});
+                            objs,
+                            "--textgrid-out",
+                            grid});
   ASSERT_EQ(run.exit_code, 0) << run.output;
   const auto written = mimic::speech::ReadAudio(wav);
   ASSERT_TRUE(written.ok()) << written.status().ToString();
@@ -1149,6 +1153,44 @@ TEST(MimicSpeechCli, SpeakRendersTheFaceToVideoWithTheAudioInSync) {
   for (const auto& entry : std::filesystem::directory_iterator(objs))
     obj_count += entry.path().extension() == ".obj";
   EXPECT_EQ(obj_count, size_t(frames));
+
+  // The picture keeps time with the sound: in the frames (k / 30 s) that fall in each bilabial of
+  // the written segmentation the lips are closed, and in each full open vowel they are apart.
+  auto face = mimic::app::LoadShippedFace();
+  ASSERT_TRUE(face.ok()) << face.status().ToString();
+  const mimic::face::FaceMeasurer measurer(*face->rig);
+  const auto segmentation = mimic::speech::ReadTextGrid(grid);
+  ASSERT_TRUE(segmentation.ok()) << segmentation.status().ToString();
+  const auto spoken = mimic::speech::BuildUtterance(*segmentation, written->duration(), grid);
+  ASSERT_TRUE(spoken.ok()) << spoken.status().ToString();
+  int closures = 0, openings = 0;
+  for (const auto& phone : spoken->phones) {
+    const auto viseme = mimic::speech::VisemeOfPhone(phone.label, spoken->phone_set);
+    ASSERT_TRUE(viseme.ok());
+    const bool bilabial = *viseme == "B-M-P" && phone.end - phone.start > 0.04;
+    const bool open = (*viseme == "Aah" || *viseme == "A") && !phone.info.weak_vowel;
+    if (!bilabial && !open) continue;
+    float narrowest = INFINITY, widest = 0.0f;
+    for (int k = int(std::ceil(phone.start * 30.0)); k / 30.0 <= phone.end; ++k) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%05d.obj", k);
+      auto obj = mimic::face::ReadObj(std::filesystem::path(objs) / name);
+      ASSERT_TRUE(obj.ok()) << obj.status().ToString();
+      mimic::face::RigState state;
+      state.positions_mm = obj->positions;
+      const float gap = measurer.Measure(state).lip_gap_mm;
+      narrowest = std::min(narrowest, gap), widest = std::max(widest, gap);
+    }
+    if (bilabial) {
+      ++closures;
+      EXPECT_LT(narrowest, 1.0f) << phone.label << " at " << phone.start << " s";
+    } else {
+      ++openings;
+      EXPECT_GT(widest, 3.0f) << phone.label << " at " << phone.start << " s";
+    }
+  }
+  EXPECT_EQ(closures, 4);
+  EXPECT_GE(openings, 2);
 
   // Both streams start at 0, and the video holds every frame.
   std::FILE* probe =
