@@ -279,7 +279,11 @@ class WavWriter {
   Status WriteHeader() {
     const uint32_t data_bytes = uint32_t(frames_ * 4);
     std::vector<uint8_t> header;
-    auto tag = [&](const char* four) { header.insert(header.end(), four, four + 4); };
+    header.reserve(kHeaderBytes);
+    // Byte by byte: GCC 12's -Wstringop-overflow misreads a range insert here under -O1.
+    auto tag = [&](const char* four) {
+      for (int i = 0; i < 4; ++i) header.push_back(uint8_t(four[i]));
+    };
     tag("RIFF");
     Put(&header, uint32_t(kHeaderBytes - 8 + data_bytes));
     tag("WAVE");
