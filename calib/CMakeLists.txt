@@ -6,7 +6,6 @@ mimic_add_library(calib
   SOURCES
     src/camera_model.cc
     src/calibration.cc
-    src/atomic_file.cc
     src/board.cc
     src/board_print.cc
     src/tag_detector.cc

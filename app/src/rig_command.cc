@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "commands.h"
+#include "mimic/core/text_file.h"
 #include "mimic/face/rig_fit.h"
 
 namespace mimic::app {
@@ -50,14 +51,7 @@ void AddRigCommand(CLI::App& cli, int* exit_code) {
               << " rounds; each step rebuilds the rig (about half a second)\n";
     auto report = face::TuneRig(text.str(), input.string(), neutral.value(), targets.value(), options);
     if (!report.ok()) return fail(report.status());
-    const std::string partial = out + ".partial";
-    {
-      std::ofstream file(partial, std::ios::binary | std::ios::trunc);
-      file << report->rig_json;
-      if (!file.flush()) return fail(IoError(partial + ": cannot write"));
-    }
-    std::filesystem::rename(partial, out, ec);
-    if (ec) return fail(IoError(out + ": cannot write: " + ec.message()));
+    if (Status written = WriteTextFile(out, report->rig_json); !written.ok()) return fail(written);
     for (size_t t = 0; t < targets->size(); ++t) {
       const auto& fit = report->fits[t];
       std::printf("%-16s residual %.3f at activation %.2f (goal %.2f)%s\n",

@@ -8,12 +8,12 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 
 #include "mimic/app/frame_sequence.h"
 #include "mimic/capture/c3d_writer.h"
+#include "mimic/core/text_file.h"
 
 namespace mimic::app {
 namespace {
@@ -736,18 +736,7 @@ Result<SessionAudioReport> WriteSessionAudio(const std::filesystem::path& dir) {
     info["first_marker_arrival_ns"] = *report.first_marker_arrival_ns;
     info["first_marker_frame_number"] = report.first_marker_frame_number;
   }
-  const std::filesystem::path info_path = dir / kAudioInfoName;
-  std::filesystem::path partial = info_path;
-  partial += ".partial";
-  {
-    std::ofstream out(partial);
-    out << info.dump(2) << "\n";
-    if (!out) return IoError(partial.string() + ": cannot write");
-  }
-  std::error_code ec;
-  std::filesystem::rename(partial, info_path, ec);
-  if (ec)
-    return IoError(info_path.string() + ": cannot rename the finished .partial into place: " + ec.message());
+  MIMIC_RETURN_IF_ERROR(WriteTextFile(dir / kAudioInfoName, info.dump(2) + "\n"));
   return report;
 }
 

@@ -11,7 +11,6 @@ extern "C" {
 #include <memory>
 #include <string>
 
-#include "atomic_file.h"
 #include "mimic/core/json_text.h"
 #include "mimic/core/text_file.h"
 

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "atomic_file.h"
 #include "mimic/calib/board.h"
+#include "mimic/core/text_file.h"
 
 namespace mimic::calib {
 namespace {

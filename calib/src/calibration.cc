@@ -8,7 +8,6 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "atomic_file.h"
 #include "mimic/core/json_text.h"
 #include "mimic/core/text_file.h"
 

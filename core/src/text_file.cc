@@ -2,16 +2,36 @@
 
 #include <fstream>
 #include <sstream>
+#include <system_error>
 
 namespace mimic {
 
-Status WriteTextFile(const std::filesystem::path& path, std::string_view text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return IoError(path.string() + ": cannot create");
-  out.write(text.data(), std::streamsize(text.size()));
-  out.flush();
-  if (!out) return IoError(path.string() + ": write failed");
+Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes) {
+  std::filesystem::path partial = path;
+  partial += ".partial";
+  {
+    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
+    if (!out) return IoError(path.string() + ": cannot create " + partial.string());
+    out.write(bytes.data(), std::streamsize(bytes.size()));
+    if (!out.flush()) {
+      out.close();
+      std::error_code ignored;
+      std::filesystem::remove(partial, ignored);
+      return IoError(path.string() + ": write failed");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(partial, path, ec);
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(partial, ignored);
+    return IoError(path.string() + ": cannot replace: " + ec.message());
+  }
   return Status::Ok();
+}
+
+Status WriteTextFile(const std::filesystem::path& path, std::string_view text) {
+  return WriteFileAtomically(path, text);
 }
 
 Result<std::string> ReadTextFile(const std::filesystem::path& path) {

@@ -12,10 +12,6 @@ namespace {
 
 using json = nlohmann::json;
 
-bool KnownEmotion(std::string_view emotion) {
-  return emotion == "neutral" || std::find(kEmotions.begin(), kEmotions.end(), emotion) != kEmotions.end();
-}
-
 std::string EmotionList() {
   std::string list = "neutral";
   for (std::string_view e : kEmotions) list += ", " + std::string(e);
@@ -71,7 +67,7 @@ Result<FacePose> ReadPose(const json& object, const std::string& where, const Fa
     pose.name = object["name"].get<std::string>();
   }
   if (object.contains("emotion")) {
-    if (!object["emotion"].is_string() || !KnownEmotion(object["emotion"].get<std::string>())) {
+    if (!object["emotion"].is_string() || !IsEmotion(object["emotion"].get<std::string>())) {
       return InvalidArgument(where + ".emotion: must be one of " + EmotionList());
     }
     pose.emotion = object["emotion"].get<std::string>();
@@ -173,6 +169,10 @@ json PoseJson(const FacePose& pose, bool with_name) {
 
 }  // namespace
 
+bool IsEmotion(std::string_view name) {
+  return name == "neutral" || std::find(kEmotions.begin(), kEmotions.end(), name) != kEmotions.end();
+}
+
 const FacePose* PoseLibrary::Find(std::string_view name, std::string_view emotion) const {
   for (const FacePose& pose : poses) {
     if (pose.name == name && pose.emotion == emotion) return &pose;
@@ -237,8 +237,7 @@ Result<PoseLibrary> ParsePoseLibrary(std::string_view text, std::string_view sou
       return InvalidArgument(path + ".emotions: must be an object of emotion -> style");
     for (const auto& [emotion, style_json] : emotions.items()) {
       const std::string where = path + ".emotions." + emotion;
-      if (!KnownEmotion(emotion))
-        return InvalidArgument(where + ": not an emotion; they are " + EmotionList());
+      if (!IsEmotion(emotion)) return InvalidArgument(where + ": not an emotion; they are " + EmotionList());
       if (!style_json.is_object()) return InvalidArgument(where + ": must be an object");
       EmotionStyle style;
       style.emotion = emotion;

@@ -70,17 +70,13 @@ void LimitWithoutLag(std::vector<float>* values, float max_speed, float max_acce
   for (size_t i = 0; i < n; ++i) (*values)[i] = 0.5f * (forward[i] + backward[i]);
 }
 
-bool KnownEmotion(std::string_view emotion) {
-  return emotion == "neutral" || std::find(kEmotions.begin(), kEmotions.end(), emotion) != kEmotions.end();
-}
-
 }  // namespace
 
 Result<SpeechAnimation> SpeechAnimation::Build(const FaceRig& rig,
                                                const PoseLibrary& library,
                                                const SpeechTimeline& timeline,
                                                const SpeechAnimationOptions& options) {
-  if (!KnownEmotion(options.emotion))
+  if (!IsEmotion(options.emotion))
     return InvalidArgument("speech animation: unknown emotion '" + options.emotion + "'");
   if (!(timeline.duration_s > 0.0) || timeline.duration_s > 3600.0)
     return InvalidArgument("speech animation: the duration must be within (0, 3600] s");

@@ -565,20 +565,7 @@ std::string FormatTextGrid(const TextGrid& grid, TextGridFormat format) {
 }
 
 Status WriteTextGrid(const std::filesystem::path& path, const TextGrid& grid, TextGridFormat format) {
-  std::filesystem::path partial = path;
-  partial += ".partial";
-  std::error_code ec;
-  if (Status written = WriteTextFile(partial, FormatTextGrid(grid, format)); !written.ok()) {
-    std::filesystem::remove(partial, ec);
-    return written;
-  }
-  std::filesystem::rename(partial, path, ec);
-  if (ec) {
-    const std::string reason = ec.message();
-    std::filesystem::remove(partial, ec);
-    return IoError(path.string() + ": cannot rename the finished .partial into place: " + reason);
-  }
-  return Status::Ok();
+  return WriteTextFile(path, FormatTextGrid(grid, format));
 }
 
 }  // namespace mimic::speech

@@ -80,7 +80,10 @@ class CsvLines {
 
 // The whole file, or an error naming it.
 Result<std::string> ReadTextFile(const std::filesystem::path& path);
-// Replaces the file with `text`; errors name it.
+// Replaces the file so a reader never sees half of it: the bytes go to `<path>.partial`, which is
+// flushed and renamed over `path` (and removed on failure). Errors name the file.
+Status WriteFileAtomically(const std::filesystem::path& path, std::string_view bytes);
+// Replaces the file with `text`, atomically as above.
 Status WriteTextFile(const std::filesystem::path& path, std::string_view text);
 
 // Reads `path` and parses it with `parse`, which names the file in its errors.

@@ -24,6 +24,9 @@ inline constexpr std::array<std::string_view, 14> kVisemes = {
 inline constexpr std::array<std::string_view, 6> kEmotions = {
     "happiness", "sadness", "disgust", "anger", "surprise", "fear"};
 
+// "neutral" or one of kEmotions.
+bool IsEmotion(std::string_view name);
+
 // Head motion during a pose (a nod, a sway), as its largest excursion from the segment's start.
 struct HeadMotion {
   // A rotation vector in degrees (axis times angle) in the face frame: +X turns the face down.
