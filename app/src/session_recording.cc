@@ -133,7 +133,8 @@ Result<RawJournalMeta> ParseRawMeta(const capture::JournalReader& reader, const 
   }
   auto version = natnet::ParseVersion(meta["natnet_version"].get<std::string>());
   if (!version.ok()) return DataLoss(path + ": " + version.status().message());
-  return RawJournalMeta{*version, meta.value("version_forced", false)};
+  const bool forced = meta.contains("version_forced") && meta["version_forced"] == true;
+  return RawJournalMeta{*version, forced};
 }
 
 // Decodes the raw journal's frames in order, tracking the version as the server announced it.
@@ -642,7 +643,8 @@ Result<SessionAudioReport> WriteSessionAudio(const std::filesystem::path& dir) {
   }
   SessionAudioReport report;
   report.rate_hz = meta["sample_rate_hz"].get<unsigned>();
-  report.source = meta.value("source", std::string());
+  if (meta.contains("source") && meta["source"].is_string())
+    report.source = meta["source"].get<std::string>();
   const double rate = report.rate_hz;
 
   // The first marker frame, which raw.c3d starts with.

@@ -166,6 +166,9 @@ Result<std::vector<TargetShape>> ReadFitTargets(std::string_view rig_json,
       if (!m.is_string()) return InvalidArgument(at + ".muscles: must be names");
       target.muscles.push_back(m.get<std::string>());
     }
+    if ((t.contains("blink_left") && !t["blink_left"].is_boolean()) ||
+        (t.contains("goal") && !t["goal"].is_number()))
+      return InvalidArgument(at + ": \"blink_left\" must be true or false and \"goal\" a number");
     target.blink_left = t.value("blink_left", false);
     target.goal = t.value("goal", 0.5);
     auto mesh = LoadFaceMesh(dir / t["file"].get<std::string>(), neutral.parts, unit_to_mm);

@@ -41,7 +41,7 @@ Result<BlendshapeMapping> BlendshapeMapping::Parse(std::string_view text,
   auto parsed = ParseJsonText(text, source);
   if (!parsed.ok()) return parsed.status();
   json doc = std::move(*parsed);
-  if (!doc.is_object() || doc.value("format", "") != "mimic-blendshapes")
+  if (!doc.is_object() || !doc.contains("format") || doc["format"] != "mimic-blendshapes")
     return InvalidArgument(path +
                            ": not a mimic blendshape mapping (needs \"format\": \"mimic-blendshapes\")");
   if (!doc.contains("blendshapes") || !doc["blendshapes"].is_array())

@@ -307,6 +307,7 @@ TEST(BlendshapeMapping, ErrorsNameTheField) {
   const std::pair<const char*, const char*> cases[] = {
       {"[", "m.json: not valid JSON"},
       {R"({"blendshapes": []})", "not a mimic blendshape mapping"},
+      {R"({"format": 16, "blendshapes": []})", "not a mimic blendshape mapping"},  // found by the fuzzer
       {R"({"format": "mimic-blendshapes"})", "m.json.blendshapes: must be a list"},
       {R"({"format": "mimic-blendshapes", "blendshapes": [{"from": {}}]})", "blendshapes[0].name"},
       {R"({"format": "mimic-blendshapes", "blendshapes": [{"name": "a", "from": {"buccinator": 1}}]})",
