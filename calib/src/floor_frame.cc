@@ -3,7 +3,7 @@
 #include <cmath>
 #include <string>
 
-#include "triangulation.h"
+#include "mimic/calib/triangulation.h"
 
 namespace mimic::calib {
 namespace {
@@ -37,7 +37,7 @@ std::pair<int, int> CamerasAboveBelow(std::span<const CameraModel> cameras,
 Result<Eigen::Vector3d> Triangulate(const std::vector<MarkerSighting>& sightings,
                                     std::span<const CameraModel> cameras,
                                     const char* name) {
-  std::vector<internal::PixelObservation> observations;
+  std::vector<PixelObservation> observations;
   for (const MarkerSighting& s : sightings) {
     if (s.camera < 0 || size_t(s.camera) >= cameras.size()) {
       return InvalidArgument(std::string("floor: the ") + name + " marker's sighting names camera " +
@@ -53,7 +53,7 @@ Result<Eigen::Vector3d> Triangulate(const std::vector<MarkerSighting>& sightings
                            " marker needs sightings from two cameras, has " +
                            std::to_string(observations.size()));
   }
-  const auto point = internal::TriangulatePixels(cameras, observations);
+  const auto point = TriangulatePixels(cameras, observations);
   if (!point) return FailedPrecondition(std::string("floor: the ") + name + " marker does not triangulate");
   return *point;
 }

@@ -1,61 +1,106 @@
-#include "triangulation.h"
+#include "mimic/calib/triangulation.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/SVD>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
 #include <vector>
 
-namespace mimic::calib::internal {
+namespace mimic::calib {
+namespace {
 
-std::optional<Eigen::Vector3d> TriangulatePixels(std::span<const CameraModel> cameras,
-                                                 std::span<const PixelObservation> observations) {
-  if (observations.size() < 2) return std::nullopt;
-  Eigen::MatrixXd a(2 * observations.size(), 4);
-  for (size_t i = 0; i < observations.size(); ++i) {
-    const CameraModel& camera = cameras[size_t(observations[i].first)];
-    const Eigen::Vector2d n = camera.intrinsics.Undistort(observations[i].second);
-    const Eigen::Matrix<double, 3, 4> p = camera.NormalizedProjection();
-    a.row(long(2 * i)) = n.x() * p.row(2) - p.row(0);
-    a.row(long(2 * i + 1)) = n.y() * p.row(2) - p.row(1);
+// The rays of a DLT in millimetres are badly scaled (rotations near 1, translations near 1000):
+// solving for the point in metres keeps the 4x4 normal matrix well conditioned.
+constexpr double kDltScale = 1000.0;
+
+double MeanFocal(const CameraModel& camera) { return 0.5 * (camera.intrinsics.fx + camera.intrinsics.fy); }
+
+}  // namespace
+
+std::optional<Eigen::Vector3d> TriangulateRays(std::span<const CameraModel> cameras,
+                                               std::span<const RayView> views) {
+  if (views.size() < 2) return std::nullopt;
+  Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
+  for (const RayView& v : views) {
+    const Eigen::Matrix<double, 3, 4> p = cameras[size_t(v.camera)].NormalizedProjection();
+    Eigen::Matrix<double, 2, 4> rows;
+    rows.row(0) = v.normalized.x() * p.row(2) - p.row(0);
+    rows.row(1) = v.normalized.y() * p.row(2) - p.row(1);
+    rows.leftCols<3>() *= kDltScale;
+    for (int r = 0; r < 2; ++r) rows.row(r).normalize();
+    normal += rows.transpose() * rows;
   }
-  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(a, Eigen::ComputeFullV);
-  const Eigen::Vector4d h = svd.matrixV().col(3);
-  // Near-parallel rays leave two small singular values: the depth along them is unknown.
-  const Eigen::VectorXd& s = svd.singularValues();
-  if (!(std::abs(h[3]) > 1e-12) || !(s[2] > 1e-9 * s[0])) return std::nullopt;
-  Eigen::Vector3d x = h.head<3>() / h[3];
+  // The homogeneous least-squares point with its last coordinate fixed at 1: a 3x3 solve, where
+  // the eigenvector of the 4x4 costs several times more for the same point (a point at infinity,
+  // the only case they differ in, has no depth to measure anyway).
+  Eigen::Vector3d point =
+      kDltScale * normal.topLeftCorner<3, 3>().ldlt().solve(-normal.topRightCorner<3, 1>());
+  if (!point.allFinite()) return std::nullopt;
 
-  // The DLT minimizes an algebraic error; a few Gauss-Newton steps (central-difference Jacobian)
-  // move it to the least-squares point in pixels.
-  for (int iteration = 0; iteration < 5; ++iteration) {
+  // The DLT minimizes an algebraic error; Gauss-Newton moves it to the least-squares point in
+  // pixels (each camera's normalized error scaled by its focal length).
+  for (int iteration = 0; iteration < 3; ++iteration) {
     Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
     Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
-    for (const auto& [index, pixel] : observations) {
-      const CameraModel& camera = cameras[size_t(index)];
-      Eigen::Vector2d projected;
-      if (!camera.Project(x, &projected)) return std::nullopt;
-      Eigen::Matrix<double, 2, 3> j;
-      for (int axis = 0; axis < 3; ++axis) {
-        const double step = 1e-3;  // mm
-        Eigen::Vector3d plus = x, minus = x;
-        plus[axis] += step;
-        minus[axis] -= step;
-        Eigen::Vector2d pp, pm;
-        if (!camera.Project(plus, &pp) || !camera.Project(minus, &pm)) return std::nullopt;
-        j.col(axis) = (pp - pm) / (2.0 * step);
-      }
+    for (const RayView& v : views) {
+      const CameraModel& camera = cameras[size_t(v.camera)];
+      const Eigen::Vector3d c = camera.world_to_camera * point;
+      if (!(c.z() > 1e-6)) return std::nullopt;
+      const double f = MeanFocal(camera);
+      const Eigen::Vector2d r = f * (c.head<2>() / c.z() - v.normalized);
+      Eigen::Matrix<double, 2, 3> dc;
+      dc << 1.0 / c.z(), 0.0, -c.x() / (c.z() * c.z()), 0.0, 1.0 / c.z(), -c.y() / (c.z() * c.z());
+      const Eigen::Matrix<double, 2, 3> j = f * dc * camera.world_to_camera.linear();
       jtj += j.transpose() * j;
-      jtr += j.transpose() * (projected - pixel);
+      jtr += j.transpose() * r;
     }
-    const Eigen::Vector3d delta = jtj.ldlt().solve(jtr);
-    if (!delta.allFinite()) break;
-    x -= delta;
-    if (delta.norm() < 1e-6) break;
+    const Eigen::Vector3d step = jtj.ldlt().solve(-jtr);
+    if (!step.allFinite()) return std::nullopt;
+    point += step;
+    if (step.squaredNorm() < 1e-8) break;
   }
-  for (const auto& [index, pixel] : observations) {
-    Eigen::Vector2d projected;
-    if (!cameras[size_t(index)].Project(x, &projected)) return std::nullopt;
+  for (const RayView& v : views) {
+    if (!((cameras[size_t(v.camera)].world_to_camera * point).z() > 1e-6)) return std::nullopt;
   }
-  return x;
+  return point;
 }
 
-}  // namespace mimic::calib::internal
+double ReprojectionErrorPx(const CameraModel& camera,
+                           const Eigen::Vector3d& point_mm,
+                           const Eigen::Vector2d& normalized) {
+  const Eigen::Vector3d c = camera.world_to_camera * point_mm;
+  if (!(c.z() > 1e-6)) return std::numeric_limits<double>::infinity();
+  return MeanFocal(camera) * (c.head<2>() / c.z() - normalized).norm();
+}
+
+double WidestRayAngleDeg(std::span<const CameraModel> cameras,
+                         std::span<const RayView> views,
+                         const Eigen::Vector3d& point_mm) {
+  // Between lines, not directions: two cameras facing each other see the point along one line.
+  double smallest_cos = 1.0;
+  for (size_t a = 0; a < views.size(); ++a) {
+    const Eigen::Vector3d ra = (point_mm - cameras[size_t(views[a].camera)].Center()).normalized();
+    for (size_t b = a + 1; b < views.size(); ++b) {
+      const Eigen::Vector3d rb = (point_mm - cameras[size_t(views[b].camera)].Center()).normalized();
+      smallest_cos = std::min(smallest_cos, std::abs(ra.dot(rb)));
+    }
+  }
+  return std::acos(std::min(smallest_cos, 1.0)) * 180.0 / std::numbers::pi;
+}
+
+std::optional<Eigen::Vector3d> TriangulatePixels(std::span<const CameraModel> cameras,
+                                                 std::span<const PixelObservation> observations,
+                                                 double min_ray_angle_deg) {
+  std::vector<RayView> views;
+  views.reserve(observations.size());
+  for (const auto& [camera, pixel] : observations) {
+    views.push_back({camera, cameras[size_t(camera)].intrinsics.Undistort(pixel)});
+  }
+  const auto point = TriangulateRays(cameras, views);
+  if (!point || WidestRayAngleDeg(cameras, views, *point) < min_ray_angle_deg) return std::nullopt;
+  return point;
+}
+
+}  // namespace mimic::calib

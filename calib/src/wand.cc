@@ -6,8 +6,8 @@
 #include <map>
 #include <set>
 
+#include "mimic/calib/triangulation.h"
 #include "robust_solver.h"
-#include "triangulation.h"
 
 namespace mimic::calib {
 namespace {
@@ -181,9 +181,9 @@ Result<WandRefinementResult> RefineWithWand(std::span<const CameraModel> cameras
     std::array<Eigen::Vector3d, 3> points;
     bool ok = true;
     for (size_t marker = 0; marker < 3 && ok; ++marker) {
-      std::vector<internal::PixelObservation> observations;
+      std::vector<PixelObservation> observations;
       for (const auto& [camera, blobs] : seen_by) observations.emplace_back(camera, blobs[marker]);
-      const auto point = internal::TriangulatePixels(cameras, observations);
+      const auto point = TriangulatePixels(cameras, observations);
       ok = point.has_value();
       if (ok) points[marker] = *point;
     }
@@ -246,7 +246,7 @@ Result<WandRefinementResult> RefineWithWand(std::span<const CameraModel> cameras
   // The wand's length from its end markers triangulated freely, over the observations the solve
   // kept (all of them before it).
   auto length_stats = [&](std::span<const CameraModel> rig) {
-    std::vector<std::vector<internal::PixelObservation>> ends(2 * used.size());
+    std::vector<std::vector<PixelObservation>> ends(2 * used.size());
     for (int i = 0; i < solver.observation_count(); ++i) {
       const ObservationKey& k = keys[size_t(i)];
       if (k.marker == 1 || !solver.active(i)) continue;
@@ -254,8 +254,8 @@ Result<WandRefinementResult> RefineWithWand(std::span<const CameraModel> cameras
     }
     std::vector<double> lengths;
     for (size_t f = 0; f < used.size(); ++f) {
-      const auto a = internal::TriangulatePixels(rig, ends[2 * f]);
-      const auto b = internal::TriangulatePixels(rig, ends[2 * f + 1]);
+      const auto a = TriangulatePixels(rig, ends[2 * f]);
+      const auto b = TriangulatePixels(rig, ends[2 * f + 1]);
       if (a && b) lengths.push_back((*b - *a).norm());
     }
     return std::make_pair(MeanAndSd(lengths), int(lengths.size()));

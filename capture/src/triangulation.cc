@@ -1,11 +1,13 @@
 #include "mimic/capture/triangulation.h"
 
-#include <Eigen/Eigenvalues>
-#include <Eigen/LU>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <numbers>
+#include <limits>
+#include <optional>
 #include <string>
+
+#include "mimic/calib/triangulation.h"
 
 namespace mimic::capture {
 namespace {
@@ -16,10 +18,6 @@ Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
   return m;
 }
 
-// The rays of a DLT in millimetres are badly scaled (rotations near 1, translations near 1000):
-// solving for the point in metres keeps the 4x4 normal matrix well conditioned.
-constexpr double kDltScale = 1000.0;
-
 }  // namespace
 
 Status TriangulationOptions::Validate() const {
@@ -29,6 +27,8 @@ Status TriangulationOptions::Validate() const {
   }
   if (min_views_new < 2 || min_views_tracked < 2 || min_views_tracked > min_views_new)
     return InvalidArgument("triangulation: need 2 <= min_views_tracked <= min_views_new");
+  if (two_view_birth_frames < 0)
+    return InvalidArgument("triangulation: two_view_birth_frames must be 0 or more");
   if (!(max_speed_mm_s > 0.0)) return InvalidArgument("triangulation: max_speed_mm_s must be positive");
   if (!(min_ray_angle_deg >= 0.0 && min_ray_angle_deg < 90.0))
     return InvalidArgument("triangulation: min_ray_angle_deg must be 0 to 90");
@@ -39,12 +39,13 @@ Result<MultiViewTriangulator> MultiViewTriangulator::Create(std::vector<calib::C
                                                             const TriangulationOptions& options) {
   MIMIC_RETURN_IF_ERROR(options.Validate());
   if (cameras.size() < 2) return InvalidArgument("triangulation: needs at least 2 calibrated cameras");
-  if (cameras.size() > 16)
+  if (cameras.size() > size_t(kMaxCameras))
     return InvalidArgument("triangulation: at most 16 cameras (the camera mask's width)");
-  if (int(cameras.size()) < options.min_views_new) {
-    return InvalidArgument("triangulation: new markers need " + std::to_string(options.min_views_new) +
-                           " views but the rig has " + std::to_string(cameras.size()) +
-                           " cameras (lower min_views_new, and expect ghosts)");
+  if (int(cameras.size()) < options.min_views_new && options.two_view_birth_frames == 0) {
+    return InvalidArgument(
+        "triangulation: new markers need " + std::to_string(options.min_views_new) +
+        " views but the rig has " + std::to_string(cameras.size()) +
+        " cameras (allow two_view_birth_frames, or lower min_views_new and expect ghosts)");
   }
   for (const calib::CameraModel& c : cameras) {
     const calib::CameraIntrinsics& k = c.intrinsics;
@@ -58,8 +59,6 @@ MultiViewTriangulator::MultiViewTriangulator(std::vector<calib::CameraModel> cam
                                              const TriangulationOptions& options)
     : cameras_(std::move(cameras)), options_(options) {
   const size_t n = cameras_.size();
-  projections_.resize(n);
-  for (size_t i = 0; i < n; ++i) projections_[i] = cameras_[i].NormalizedProjection();
   fundamentals_.assign(n, std::vector<Eigen::Matrix3d>(n, Eigen::Matrix3d::Zero()));
   for (size_t i = 0; i < n; ++i) {
     for (size_t j = 0; j < n; ++j) {
@@ -69,110 +68,87 @@ MultiViewTriangulator::MultiViewTriangulator(std::vector<calib::CameraModel> cam
       fundamentals_[i][j] = Skew(i_to_j.translation()) * i_to_j.linear();
     }
   }
+  for (const calib::CameraModel& c : cameras_) focal_px_.push_back(0.5 * (c.intrinsics.fx + c.intrinsics.fy));
   normalized_.resize(n);
   used_.resize(n);
+  last_candidate_with_blob_.resize(n);
+  best_claim_.resize(n);
 }
 
-bool MultiViewTriangulator::Solve(std::vector<View>* views,
+int MultiViewTriangulator::ViewSet::BlobIn(int camera) const {
+  for (int k = 0; k < size; ++k) {
+    if (views[size_t(k)].camera == camera) return views[size_t(k)].blob;
+  }
+  return -1;
+}
+
+bool MultiViewTriangulator::Solve(ViewSet* views,
                                   int min_views,
                                   Eigen::Vector3d* point_mm,
                                   double* residual_px) const {
-  while (int(views->size()) >= min_views) {
-    Eigen::Matrix4d normal = Eigen::Matrix4d::Zero();
-    for (const View& v : *views) {
-      const Eigen::Vector2d& x = normalized_[v.camera][v.blob];
-      Eigen::Matrix<double, 2, 4> rows;
-      rows.row(0) = x.x() * projections_[v.camera].row(2) - projections_[v.camera].row(0);
-      rows.row(1) = x.y() * projections_[v.camera].row(2) - projections_[v.camera].row(1);
-      rows.leftCols<3>() *= kDltScale;
-      for (int r = 0; r < 2; ++r) rows.row(r).normalize();
-      normal += rows.transpose() * rows;
+  std::array<calib::RayView, kMaxCameras> rays;
+  std::array<double, kMaxCameras> errors;
+  while (views->size >= min_views) {
+    for (int k = 0; k < views->size; ++k) {
+      const View& v = views->views[size_t(k)];
+      rays[size_t(k)] = {v.camera, normalized_[size_t(v.camera)][size_t(v.blob)]};
     }
-    Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eigen(normal);
-    const Eigen::Vector4d h = eigen.eigenvectors().col(0);
-    if (!(std::abs(h(3)) > 1e-12)) return false;
-    Eigen::Vector3d p = kDltScale * h.head<3>() / h(3);
-
-    // Gauss-Newton on the reprojection error, each camera's normalized error scaled to pixels.
-    std::vector<double> errors(views->size());
-    for (int iteration = 0; iteration < 3; ++iteration) {
-      Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
-      for (const View& v : *views) {
-        const calib::CameraModel& cam = cameras_[v.camera];
-        const Eigen::Vector3d c = cam.world_to_camera * p;
-        if (!(c.z() > 1e-6)) return false;
-        const double f = 0.5 * (cam.intrinsics.fx + cam.intrinsics.fy);
-        const Eigen::Vector2d r = f * (c.head<2>() / c.z() - normalized_[v.camera][v.blob]);
-        Eigen::Matrix<double, 2, 3> dc;
-        dc << 1.0 / c.z(), 0.0, -c.x() / (c.z() * c.z()), 0.0, 1.0 / c.z(), -c.y() / (c.z() * c.z());
-        const Eigen::Matrix<double, 2, 3> j = f * dc * cam.world_to_camera.linear();
-        jtj += j.transpose() * j;
-        jtr += j.transpose() * r;
-      }
-      const Eigen::Vector3d step = jtj.ldlt().solve(-jtr);
-      if (!step.allFinite()) return false;
-      p += step;
-      if (step.squaredNorm() < 1e-8) break;
-    }
-    size_t worst = 0;
+    const std::span<const calib::RayView> ray_span(rays.data(), size_t(views->size));
+    const std::optional<Eigen::Vector3d> p = calib::TriangulateRays(cameras_, ray_span);
+    if (!p) return false;
+    int worst = 0;
     double sum = 0.0;
-    for (size_t k = 0; k < views->size(); ++k) {
-      const View& v = (*views)[k];
-      const calib::CameraModel& cam = cameras_[v.camera];
-      const Eigen::Vector3d c = cam.world_to_camera * p;
-      if (!(c.z() > 1e-6)) return false;
-      const double f = 0.5 * (cam.intrinsics.fx + cam.intrinsics.fy);
-      errors[k] = f * (c.head<2>() / c.z() - normalized_[v.camera][v.blob]).norm();
-      sum += errors[k] * errors[k];
-      if (errors[k] > errors[worst]) worst = k;
+    for (int k = 0; k < views->size; ++k) {
+      const calib::RayView& ray = rays[size_t(k)];
+      errors[size_t(k)] = calib::ReprojectionErrorPx(cameras_[size_t(ray.camera)], *p, ray.normalized);
+      sum += errors[size_t(k)] * errors[size_t(k)];
+      if (errors[size_t(k)] > errors[size_t(worst)]) worst = k;
     }
-    if (errors[worst] > options_.max_view_error_px) {
-      views->erase(views->begin() + long(worst));
+    if (!(errors[size_t(worst)] <= options_.max_view_error_px)) {
+      views->Remove(worst);
       continue;
     }
-    // Depth needs rays that are not parallel: the widest pair decides.
-    double best_cos = 1.0;
-    for (size_t a = 0; a < views->size(); ++a) {
-      const Eigen::Vector3d ra = (p - cameras_[(*views)[a].camera].Center()).normalized();
-      for (size_t b = a + 1; b < views->size(); ++b) {
-        const Eigen::Vector3d rb = (p - cameras_[(*views)[b].camera].Center()).normalized();
-        best_cos = std::min(best_cos, ra.dot(rb));
-      }
-    }
-    if (best_cos > std::cos(options_.min_ray_angle_deg * std::numbers::pi / 180.0)) return false;
-    *point_mm = p;
-    *residual_px = std::sqrt(sum / double(views->size()));
+    if (calib::WidestRayAngleDeg(cameras_, ray_span, *p) < options_.min_ray_angle_deg) return false;
+    *point_mm = *p;
+    *residual_px = std::sqrt(sum / double(views->size));
     return true;
   }
   return false;
 }
 
-double MultiViewTriangulator::ResidualMm(const std::vector<View>& views,
-                                         const Eigen::Vector3d& point_mm) const {
+double MultiViewTriangulator::ResidualMm(const ViewSet& views, const Eigen::Vector3d& point_mm) const {
   double sum = 0.0;
-  for (const View& v : views) {
-    const calib::CameraModel& cam = cameras_[v.camera];
-    const Eigen::Vector2d& x = normalized_[v.camera][v.blob];
+  for (const View& v : views.span()) {
+    const calib::CameraModel& cam = cameras_[size_t(v.camera)];
+    const Eigen::Vector2d& x = normalized_[size_t(v.camera)][size_t(v.blob)];
     const Eigen::Vector3d direction =
         (cam.world_to_camera.linear().transpose() * Eigen::Vector3d(x.x(), x.y(), 1.0)).normalized();
     const Eigen::Vector3d offset = point_mm - cam.Center();
     sum += (offset - offset.dot(direction) * direction).norm();
   }
-  return sum / double(views.size());
+  return sum / double(views.size);
 }
 
-void MultiViewTriangulator::Emit(const std::vector<View>& views,
+void MultiViewTriangulator::Emit(const ViewSet& views,
                                  const Eigen::Vector3d& point_mm,
                                  double residual_px,
                                  MarkerFrame* out) {
   MarkerPoint point = MarkerPoint::Measured(point_mm, ResidualMm(views, point_mm));
-  for (const View& v : views) {
+  for (const View& v : views.span()) {
     point.camera_mask = uint16_t(point.camera_mask | (1u << v.camera));
-    used_[v.camera][v.blob] = 1;
+    used_[size_t(v.camera)][size_t(v.blob)] = 1;
   }
   out->points.push_back(point);
   stats_.mean_residual_px += residual_px;
+}
+
+bool MultiViewTriangulator::Velocity(const Track& track,
+                                     const Eigen::Vector3d& point_mm,
+                                     int64_t time_ns,
+                                     Eigen::Vector3d* velocity) const {
+  const double dt = double(time_ns - track.time_ns) * 1e-9;
+  *velocity = dt > 0.0 ? Eigen::Vector3d((point_mm - track.position_mm) / dt) : track.velocity_mm_s;
+  return velocity->norm() <= options_.max_speed_mm_s;
 }
 
 void MultiViewTriangulator::ClaimTracked(int64_t time_ns, MarkerFrame* out) {
@@ -201,68 +177,81 @@ void MultiViewTriangulator::ClaimTracked(int64_t time_ns, MarkerFrame* out) {
   std::sort(claims.begin(), claims.end(), [](const Claim& a, const Claim& b) {
     return a.distance2_px < b.distance2_px;
   });
-  std::vector<std::vector<View>>& views = track_views_;
-  if (views.size() < tracks_.size()) views.resize(tracks_.size());
-  for (size_t t = 0; t < tracks_.size(); ++t) views[t].clear();
+  std::vector<ViewSet>& views = track_views_;
+  views.assign(tracks_.size(), ViewSet{});
   std::vector<uint8_t>& track_has_camera = track_has_camera_;
   track_has_camera.assign(tracks_.size() * cameras_.size(), 0);
   for (const Claim& claim : claims) {
     uint8_t& taken = track_has_camera[size_t(claim.track) * cameras_.size() + size_t(claim.camera)];
-    if (taken || used_[claim.camera][claim.blob]) continue;
+    if (taken || used_[size_t(claim.camera)][size_t(claim.blob)]) continue;
     taken = 1;
-    used_[claim.camera][claim.blob] = 1;
-    views[size_t(claim.track)].push_back({claim.camera, claim.blob});
+    used_[size_t(claim.camera)][size_t(claim.blob)] = 1;
+    views[size_t(claim.track)].Add({claim.camera, claim.blob});
   }
   for (size_t t = 0; t < tracks_.size(); ++t) {
-    std::vector<View>& v = views[t];
-    for (const View& view : v) used_[view.camera][view.blob] = 0;  // Emit marks what is kept
-    Eigen::Vector3d point;
+    ViewSet& v = views[t];
+    for (const View& view : v.span())
+      used_[size_t(view.camera)][size_t(view.blob)] = 0;  // Emit marks what is kept
+    Eigen::Vector3d point, velocity;
     double residual_px = 0.0;
     if (!Solve(&v, options_.min_views_tracked, &point, &residual_px)) continue;
-    const double dt = double(time_ns - tracks_[t].time_ns) * 1e-9;
-    const Eigen::Vector3d velocity = dt > 0.0 ? Eigen::Vector3d((point - tracks_[t].position_mm) / dt)
-                                              : Eigen::Vector3d(tracks_[t].velocity_mm_s);
-    if (velocity.norm() > options_.max_speed_mm_s) continue;
+    if (!Velocity(tracks_[t], point, time_ns, &velocity)) continue;
     Emit(v, point, residual_px, out);
     next_tracks_.push_back({point, velocity, time_ns});
     ++stats_.tracked;
   }
 }
 
+Eigen::Vector3d MultiViewTriangulator::EpipolarLine(int from, int blob, int camera) const {
+  const Eigen::Vector3d line =
+      fundamentals_[size_t(from)][size_t(camera)] * normalized_[size_t(from)][size_t(blob)].homogeneous();
+  const double line_norm = line.head<2>().norm();
+  // Scaled so that the dot product with a point is its distance in the camera's pixels.
+  return line_norm > 0.0 ? Eigen::Vector3d(line * focal_px_[size_t(camera)] / line_norm)
+                         : Eigen::Vector3d(0.0, 0.0, std::numeric_limits<double>::infinity());
+}
+
+bool MultiViewTriangulator::InCandidate(int camera_a, int blob_a, int camera_b, int blob_b) const {
+  for (int k = last_candidate_with_blob_[size_t(camera_a)][size_t(blob_a)]; k >= 0;
+       k = candidates_[size_t(k)].previous_with_blob[size_t(camera_a)]) {
+    if (candidates_[size_t(k)].views.BlobIn(camera_b) == blob_b) return true;
+  }
+  return false;
+}
+
 void MultiViewTriangulator::PairNew(int64_t time_ns, MarkerFrame* out) {
-  struct Candidate {
-    std::vector<View> views;
-    Eigen::Vector3d point_mm;
-    double residual_px;
-  };
-  std::vector<Candidate> candidates;
+  candidates_.clear();
+  two_view_.clear();
   const size_t n = cameras_.size();
+  for (size_t c = 0; c < n; ++c) last_candidate_with_blob_[c].assign(normalized_[c].size(), -1);
+  const double confirm_gate2 = options_.confirm_gate_px * options_.confirm_gate_px;
   for (size_t i = 0; i < n; ++i) {
     if (!(*blobs_)[i].valid) continue;
     for (size_t j = i + 1; j < n; ++j) {
       if (!(*blobs_)[j].valid) continue;
-      const Eigen::Matrix3d& e = fundamentals_[i][j];
-      const double fj = 0.5 * (cameras_[j].intrinsics.fx + cameras_[j].intrinsics.fy);
       for (size_t a = 0; a < normalized_[i].size(); ++a) {
         if (used_[i][a]) continue;
-        const Eigen::Vector3d line = e * normalized_[i][a].homogeneous();
-        const double line_norm = line.head<2>().norm();
-        if (!(line_norm > 0.0)) continue;
+        const Eigen::Vector3d line = EpipolarLine(int(i), int(a), int(j));
         for (size_t b = 0; b < normalized_[j].size(); ++b) {
-          if (used_[j][b]) continue;
-          const double distance_px = fj * std::abs(line.dot(normalized_[j][b].homogeneous())) / line_norm;
-          if (distance_px > options_.epipolar_gate_px) continue;
-          std::vector<View> views{{int(i), int(a)}, {int(j), int(b)}};
+          if (used_[j][b] ||
+              !(std::abs(line.dot(normalized_[j][b].homogeneous())) <= options_.epipolar_gate_px)) {
+            continue;
+          }
+          // A pair inside a candidate found from another camera pair would only find it again.
+          if (InCandidate(int(i), int(a), int(j), int(b))) continue;
+          ViewSet views;
+          views.Add({int(i), int(a)});
+          views.Add({int(j), int(b)});
           Eigen::Vector3d point;
           double residual_px = 0.0;
-          if (!Solve(&views, 2, &point, &residual_px) || views.size() < 2) continue;
+          if (!Solve(&views, 2, &point, &residual_px)) continue;
           // Witnesses: the nearest free blob in each other camera, where the pair's point projects.
           for (size_t k = 0; k < n; ++k) {
             if (k == i || k == j || !(*blobs_)[k].valid) continue;
             Eigen::Vector2d pixel;
             if (!cameras_[k].Project(point, &pixel)) continue;
             int nearest = -1;
-            double nearest_d2 = options_.confirm_gate_px * options_.confirm_gate_px;
+            double nearest_d2 = confirm_gate2;
             const std::vector<Blob>& blobs = (*blobs_)[k].blobs;
             for (size_t c = 0; c < blobs.size(); ++c) {
               const double d2 = (blobs[c].pixel - pixel).squaredNorm();
@@ -271,9 +260,10 @@ void MultiViewTriangulator::PairNew(int64_t time_ns, MarkerFrame* out) {
                 nearest = int(c);
               }
             }
-            if (nearest >= 0) views.push_back({int(k), nearest});
+            if (nearest >= 0) views.Add({int(k), nearest});
           }
-          if (int(views.size()) < options_.min_views_new) {
+          if (views.size < options_.min_views_new) {
+            if (views.size == 2) two_view_.push_back({views, point, residual_px});
             ++stats_.rejected_pairs;
             continue;
           }
@@ -281,23 +271,124 @@ void MultiViewTriangulator::PairNew(int64_t time_ns, MarkerFrame* out) {
             ++stats_.rejected_pairs;
             continue;
           }
-          candidates.push_back({std::move(views), point, residual_px});
+          Candidate candidate{views, point, residual_px, {}};
+          const int index = int(candidates_.size());
+          for (const View& v : views.span()) {
+            int& last = last_candidate_with_blob_[size_t(v.camera)][size_t(v.blob)];
+            candidate.previous_with_blob[size_t(v.camera)] = last;
+            last = index;
+          }
+          candidates_.push_back(candidate);
         }
       }
     }
   }
   // More witnesses, then smaller error, first; a blob joins one marker only.
-  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
-    return a.views.size() != b.views.size() ? a.views.size() > b.views.size() : a.residual_px < b.residual_px;
+  candidate_order_.resize(candidates_.size());
+  for (size_t k = 0; k < candidates_.size(); ++k) candidate_order_[k] = int(k);
+  std::sort(candidate_order_.begin(), candidate_order_.end(), [&](int x, int y) {
+    const Candidate& a = candidates_[size_t(x)];
+    const Candidate& b = candidates_[size_t(y)];
+    return a.views.size != b.views.size ? a.views.size > b.views.size : a.residual_px < b.residual_px;
   });
-  for (const Candidate& candidate : candidates) {
+  for (const int k : candidate_order_) {
+    const Candidate& candidate = candidates_[size_t(k)];
     bool free = true;
-    for (const View& v : candidate.views) free = free && !used_[v.camera][v.blob];
+    for (const View& v : candidate.views.span()) free = free && !used_[size_t(v.camera)][size_t(v.blob)];
     if (!free) continue;
     Emit(candidate.views, candidate.point_mm, candidate.residual_px, out);
     next_tracks_.push_back({candidate.point_mm, Eigen::Vector3d::Zero(), time_ns});
     ++stats_.new_points;
   }
+}
+
+void MultiViewTriangulator::BirthTwoViewMarkers(int64_t time_ns, MarkerFrame* out) {
+  next_waiting_.clear();
+  hypotheses_.clear();
+  if (options_.two_view_birth_frames > 0) {
+    // Every free pair no third view saw is a hypothesis, continuing the waiting one whose
+    // prediction lands on both its blobs. Two views cannot tell a marker from a ghost in one
+    // frame, but a ghost (two markers' rays crossing) does not go on crossing as they move.
+    waiting_taken_.assign(waiting_.size(), 0);
+    const double gate2 = options_.prediction_gate_px * options_.prediction_gate_px;
+    for (size_t k = 0; k < two_view_.size(); ++k) {
+      const TwoViewSighting& sighting = two_view_[k];
+      const View& a = sighting.views.views[0];
+      const View& b = sighting.views.views[1];
+      if (used_[size_t(a.camera)][size_t(a.blob)] || used_[size_t(b.camera)][size_t(b.blob)]) continue;
+      int match = -1;
+      double match_d2 = std::numeric_limits<double>::infinity();
+      for (size_t w = 0; w < waiting_.size(); ++w) {
+        if (waiting_taken_[w]) continue;
+        const Track& track = waiting_[w];
+        const Eigen::Vector3d predicted =
+            track.position_mm + track.velocity_mm_s * (double(time_ns - track.time_ns) * 1e-9);
+        double d2 = 0.0;
+        for (const View& v : sighting.views.span()) {
+          Eigen::Vector2d pixel;
+          const double e =
+              cameras_[size_t(v.camera)].Project(predicted, &pixel)
+                  ? (pixel - (*blobs_)[size_t(v.camera)].blobs[size_t(v.blob)].pixel).squaredNorm()
+                  : std::numeric_limits<double>::infinity();
+          d2 = e < gate2 ? d2 + e : std::numeric_limits<double>::infinity();
+        }
+        if (d2 < match_d2) {
+          match_d2 = d2;
+          match = int(w);
+        }
+      }
+      Track track{sighting.point_mm, Eigen::Vector3d::Zero(), time_ns, 1, sighting.residual_px};
+      Eigen::Vector3d velocity;
+      if (match >= 0 && Velocity(waiting_[size_t(match)], sighting.point_mm, time_ns, &velocity)) {
+        waiting_taken_[size_t(match)] = 1;
+        track.velocity_mm_s = velocity;
+        track.frames = waiting_[size_t(match)].frames + 1;
+        track.residual_sum_px += waiting_[size_t(match)].residual_sum_px;
+      }
+      hypotheses_.push_back({int(k), track});
+    }
+    // A blob in two hypotheses that have both lasted goes to the one that has kept to its rays
+    // clearly better (a ghost drifts off them as its markers move); else neither is born yet.
+    for (size_t c = 0; c < cameras_.size(); ++c) {
+      best_claim_[c].assign(normalized_[c].size(), {-1, kNoResidual, kNoResidual});
+    }
+    auto lasted = [&](const Hypothesis& h) { return h.track.frames >= options_.two_view_birth_frames; };
+    for (size_t k = 0; k < hypotheses_.size(); ++k) {
+      const Hypothesis& h = hypotheses_[k];
+      if (!lasted(h)) continue;
+      const double mean = h.track.residual_sum_px / h.track.frames;
+      for (const View& v : two_view_[size_t(h.sighting)].views.span()) {
+        BlobClaim& claim = best_claim_[size_t(v.camera)][size_t(v.blob)];
+        if (mean < claim.best_px) {
+          claim.runner_up_px = claim.best_px;
+          claim.best_px = mean;
+          claim.hypothesis = int(k);
+        } else {
+          claim.runner_up_px = std::min(claim.runner_up_px, mean);
+        }
+      }
+    }
+    for (size_t k = 0; k < hypotheses_.size(); ++k) {
+      const Hypothesis& h = hypotheses_[k];
+      const TwoViewSighting& sighting = two_view_[size_t(h.sighting)];
+      bool wins = lasted(h);
+      for (const View& v : sighting.views.span()) {
+        const BlobClaim& claim = best_claim_[size_t(v.camera)][size_t(v.blob)];
+        wins = wins && claim.hypothesis == int(k) &&
+               (claim.runner_up_px == kNoResidual || claim.best_px < 0.5 * claim.runner_up_px);
+      }
+      if (wins) {
+        Emit(sighting.views, sighting.point_mm, sighting.residual_px, out);
+        next_tracks_.push_back(h.track);
+        ++stats_.new_points;
+        ++stats_.two_view_births;
+      } else {
+        next_waiting_.push_back(h.track);
+      }
+    }
+  }
+  waiting_.swap(next_waiting_);
+  stats_.two_view_waiting = int(waiting_.size());
 }
 
 Status MultiViewTriangulator::Triangulate(const std::vector<CameraBlobs>& blobs,
@@ -321,6 +412,7 @@ Status MultiViewTriangulator::Triangulate(const std::vector<CameraBlobs>& blobs,
   next_tracks_.clear();
   ClaimTracked(time_ns, out);
   PairNew(time_ns, out);
+  BirthTwoViewMarkers(time_ns, out);
   tracks_.swap(next_tracks_);
   stats_.points = int(out->points.size());
   if (stats_.points > 0) stats_.mean_residual_px /= stats_.points;

@@ -308,18 +308,123 @@ TEST(MultiViewTriangulator, KeepsTrackedMarkersThroughADroppedCameraAndTwoViews)
   EXPECT_EQ(out.points.size(), truth.size());
   EXPECT_EQ(triangulator->last_stats().tracked, int(truth.size()));
   for (const MarkerPoint& p : out.points) EXPECT_LT(NearestTruthMm(truth, p.position_mm), 1e-3);
-  // After a reset only confirmed pairs count: two cameras cannot start a marker.
+  // After a reset two cameras cannot start a marker at once: an unconfirmed pair may be a ghost.
   triangulator->Reset();
   ASSERT_TRUE(triangulator->Triangulate(blobs_of({true, false, true, false}), 16'666'666, &out).ok());
   EXPECT_EQ(out.points.size(), 0u);
   EXPECT_GT(triangulator->last_stats().rejected_pairs, 0);
 }
 
+// Markers only two cameras see (the other two occluded) are born once their pair has lasted three
+// frames with no other lasting pair on its blobs, and then tracked; none is a ghost.
+TEST(MultiViewTriangulator, BirthsMarkersSeenByTwoCamerasOnlyOnceTheyLast) {
+  const std::vector<calib::CameraModel> cameras = StandardCameraRing(4, 640, 480).value();
+  const std::vector<Eigen::Vector3d> start = CubeMarkers(60, 21);
+  constexpr size_t kHidden =
+      12;  // markers 0 to 11: only cameras 0 and 1, neighbours 90 degrees apart, see them
+  auto truth_at = [&](int frame) {
+    std::vector<Eigen::Vector3d> truth = start;
+    for (Eigen::Vector3d& p : truth) p += Eigen::Vector3d(1.5, -0.5, 1.0) * frame;  // 180 mm/s
+    return truth;
+  };
+  auto blobs_at = [&](int frame) {
+    const std::vector<Eigen::Vector3d> truth = truth_at(frame);
+    std::vector<CameraBlobs> blobs(cameras.size());
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      blobs[c].valid = true;
+      for (size_t m = c < 2 ? 0 : kHidden; m < truth.size(); ++m) {
+        Eigen::Vector2d pixel;
+        if (cameras[c].Project(truth[m], &pixel) && cameras[c].intrinsics.Contains(pixel)) {
+          Blob b;
+          b.pixel = pixel;
+          blobs[c].blobs.push_back(b);
+        }
+      }
+    }
+    return blobs;
+  };
+  auto triangulator = MultiViewTriangulator::Create(cameras);
+  ASSERT_TRUE(triangulator.ok());
+  int ghosts = 0, two_view = 0;
+  for (int frame = 0; frame < 6; ++frame) {
+    MarkerFrame out;
+    ASSERT_TRUE(triangulator->Triangulate(blobs_at(frame), frame * 8'333'333, &out).ok());
+    const TriangulationStats& stats = triangulator->last_stats();
+    two_view = 0;
+    for (const MarkerPoint& p : out.points) {
+      ghosts += NearestTruthMm(truth_at(frame), p.position_mm) > 1e-3;
+      two_view += std::popcount(unsigned(p.camera_mask)) == 2;
+    }
+    EXPECT_EQ(out.points.size() - size_t(two_view), start.size() - kHidden) << "frame " << frame;
+    if (frame < 2) {
+      EXPECT_EQ(two_view, 0) << "frame " << frame;
+    } else if (frame == 2) {
+      EXPECT_EQ(stats.two_view_births, two_view);
+    } else {
+      EXPECT_EQ(stats.tracked, int(out.points.size())) << "frame " << frame;
+    }
+  }
+  EXPECT_EQ(ghosts, 0);
+  // A pair whose blob another marker's ray crosses within the gate stays ambiguous and waits.
+  EXPECT_GE(two_view, int(kHidden * 3 / 4));
+  std::printf("two views: %d of %zu markers seen by two cameras only born and tracked\n", two_view, kHidden);
+
+  TriangulationOptions confirmed_only;
+  confirmed_only.two_view_birth_frames = 0;
+  auto never = MultiViewTriangulator::Create(cameras, confirmed_only);
+  ASSERT_TRUE(never.ok());
+  for (int frame = 0; frame < 6; ++frame) {
+    MarkerFrame out;
+    ASSERT_TRUE(never->Triangulate(blobs_at(frame), frame * 8'333'333, &out).ok());
+    EXPECT_EQ(out.points.size(), start.size() - kHidden);
+  }
+}
+
+// Two cameras alone, 0.2 px of noise: the markers of a random cloud are born from their pairs, the
+// ghosts (two markers' rays crossing) never are.
+TEST(MultiViewTriangulator, TwoCamerasAloneBirthNoGhosts) {
+  std::vector<calib::CameraModel> cameras = StandardCameraRing(4, 640, 480).value();
+  cameras.resize(2);
+  auto triangulator = MultiViewTriangulator::Create(cameras);
+  ASSERT_TRUE(triangulator.ok());
+  const std::vector<Eigen::Vector3d> start = CubeMarkers(20, 23);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.2);
+  int ghosts = 0;
+  size_t found = 0;
+  for (int frame = 0; frame < 8; ++frame) {
+    std::vector<Eigen::Vector3d> truth = start;
+    for (Eigen::Vector3d& p : truth) p += Eigen::Vector3d(-1.0, 2.0, 0.5) * frame;
+    std::vector<CameraBlobs> blobs(cameras.size());
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      blobs[c].valid = true;
+      for (const Eigen::Vector3d& p : truth) {
+        Eigen::Vector2d pixel;
+        if (cameras[c].Project(p, &pixel) && cameras[c].intrinsics.Contains(pixel)) {
+          Blob b;
+          b.pixel = pixel + Eigen::Vector2d(noise(rng), noise(rng));
+          blobs[c].blobs.push_back(b);
+        }
+      }
+    }
+    MarkerFrame out;
+    ASSERT_TRUE(triangulator->Triangulate(blobs, frame * 8'333'333, &out).ok());
+    for (const MarkerPoint& p : out.points) ghosts += NearestTruthMm(truth, p.position_mm) > 5.0;
+    found = out.points.size();
+  }
+  EXPECT_EQ(ghosts, 0);
+  EXPECT_GE(found, start.size() / 2);
+  std::printf("two cameras alone: %zu of %zu markers\n", found, start.size());
+}
+
 TEST(MultiViewTriangulator, NamesWhatIsWrongWithTheSetUp) {
   std::vector<calib::CameraModel> cameras = StandardCameraRing(2, 640, 480).value();
-  auto two = MultiViewTriangulator::Create(cameras);
+  TriangulationOptions confirmed_only;
+  confirmed_only.two_view_birth_frames = 0;
+  auto two = MultiViewTriangulator::Create(cameras, confirmed_only);
   ASSERT_FALSE(two.ok());
   EXPECT_NE(two.status().message().find("min_views_new"), std::string::npos);
+  EXPECT_TRUE(MultiViewTriangulator::Create(cameras).ok());  // two-view births start its markers
   TriangulationOptions pairs;
   pairs.min_views_new = 2;
   auto ok = MultiViewTriangulator::Create(cameras, pairs);
