@@ -6,6 +6,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <random>
 #include <set>
 
@@ -40,17 +42,31 @@ std::vector<CameraModel> RoughIntrinsics(std::vector<CameraModel> cameras) {
 void ExpectMatchesTruth(const std::vector<CameraModel>& truth, const BundleAdjustmentResult& result) {
   ASSERT_EQ(result.cameras.size(), truth.size());
   const auto expected = testing::InCameraFrame(truth, 0);
-  EXPECT_LT(testing::AlignedCentreErrorMm(expected, result.cameras), 1.0);
+  const double centre_error_mm = testing::AlignedCentreErrorMm(expected, result.cameras);
+  EXPECT_LT(centre_error_mm, 1.0);
+  double worst_deg = 0.0, worst_focal = 0.0, worst_rms_px = 0.0;
   for (size_t i = 0; i < truth.size(); ++i) {
     SCOPED_TRACE(truth[i].id);
     const CameraModel& got = result.cameras[i];
-    EXPECT_LT(AngleDeg(got.world_to_camera.linear(), expected[i].world_to_camera.linear()), 0.1);
+    const double angle_deg = AngleDeg(got.world_to_camera.linear(), expected[i].world_to_camera.linear());
+    EXPECT_LT(angle_deg, 0.1);
+    worst_deg = std::max(worst_deg, angle_deg);
+    worst_focal = std::max({worst_focal,
+                            std::abs(got.intrinsics.fx / truth[i].intrinsics.fx - 1.0),
+                            std::abs(got.intrinsics.fy / truth[i].intrinsics.fy - 1.0)});
+    worst_rms_px = std::max(worst_rms_px, result.report.cameras[i].rms_px);
     EXPECT_LT((got.Center() - expected[i].Center()).norm(), 2.0);
     EXPECT_LT(std::abs(got.intrinsics.fx / truth[i].intrinsics.fx - 1.0), 0.005);
     EXPECT_LT(std::abs(got.intrinsics.fy / truth[i].intrinsics.fy - 1.0), 0.005);
     EXPECT_LT(result.report.cameras[i].rms_px, 0.3);
     EXPECT_GT(result.report.cameras[i].observations, 1000);
   }
+  std::printf(
+      "rig: centres within %.3f mm aligned, rotations %.4f deg, focal %.3f %%, RMS %.3f px at worst\n",
+      centre_error_mm,
+      worst_deg,
+      100.0 * worst_focal,
+      worst_rms_px);
 }
 
 TEST(BundleAdjustment, RecoversAFourCameraRigFromBoardViews) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <random>
 
 #include "calib/board_views.h"
@@ -80,6 +81,10 @@ TEST(Intrinsics, RecoversTheCameraFromTwentyNoisyViews) {
   const CameraIntrinsics& k = result->intrinsics;
   EXPECT_LT(std::abs(k.fx - truth.fx) / truth.fx, 0.005);
   EXPECT_LT(std::abs(k.fy - truth.fy) / truth.fy, 0.005);
+  std::printf("intrinsics from 20 views: fx %.3f %%, fy %.3f %% off, RMS %.3f px\n",
+              100.0 * std::abs(k.fx - truth.fx) / truth.fx,
+              100.0 * std::abs(k.fy - truth.fy) / truth.fy,
+              result->rms_px);
   EXPECT_NEAR(k.cx, truth.cx, 2.0);
   EXPECT_NEAR(k.cy, truth.cy, 2.0);
   EXPECT_LT(result->rms_px, 0.3);

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <random>
 
 #include "support/calib_scene.h"
@@ -104,6 +105,11 @@ TEST(RefineWithWand, RecoversPosesAndTheWandLength) {
   EXPECT_GT(report.frames_used, 250);
   EXPECT_NEAR(report.length_mean_mm, 250.0, 0.5);
   EXPECT_LT(report.length_sd_mm, 0.5);
+  std::printf("wand: length %.3f mm mean, %.3f mm SD (%.3f before), %d samples\n",
+              report.length_mean_mm,
+              report.length_sd_mm,
+              report.length_sd_before_mm,
+              report.length_samples);
   EXPECT_GT(report.length_sd_before_mm, 1.5 * report.length_sd_mm);
   EXPECT_GT(report.length_samples, 250);
   for (size_t c = 0; c < truth.size(); ++c) {
