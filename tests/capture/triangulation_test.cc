@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
 #include <random>
 
@@ -35,6 +36,34 @@ std::vector<Eigen::Vector3d> CubeMarkers(int count, uint64_t seed) {
     if (apart) markers.push_back(p);
   }
   return markers;
+}
+
+// Each marker's pixel in every camera that sees it, moved by `noise_px` (a Gaussian per coordinate)
+// when a generator is given; `seen(camera, marker)` hides markers, and `valid[camera]` false is a
+// camera that delivered nothing.
+std::vector<CameraBlobs> ProjectedBlobs(const std::vector<calib::CameraModel>& cameras,
+                                        const std::vector<Eigen::Vector3d>& markers,
+                                        const std::vector<bool>& valid = {},
+                                        std::function<bool(size_t, size_t)> seen = {},
+                                        std::mt19937_64* rng = nullptr,
+                                        double noise_px = 0.0) {
+  std::normal_distribution<double> noise(0.0, noise_px);
+  std::vector<CameraBlobs> blobs(cameras.size());
+  for (size_t c = 0; c < cameras.size(); ++c) {
+    blobs[c].valid = valid.empty() || valid[c];
+    if (!blobs[c].valid) continue;
+    for (size_t m = 0; m < markers.size(); ++m) {
+      Eigen::Vector2d pixel;
+      if ((seen && !seen(c, m)) || !cameras[c].Project(markers[m], &pixel) ||
+          !cameras[c].intrinsics.Contains(pixel)) {
+        continue;
+      }
+      Blob b;
+      b.pixel = rng ? Eigen::Vector2d(pixel + Eigen::Vector2d(noise(*rng), noise(*rng))) : pixel;
+      blobs[c].blobs.push_back(b);
+    }
+  }
+  return blobs;
 }
 
 // 106 markers on a face-sized cap (about 160 x 220 mm, 20 mm apart) facing +x, near the cube's
@@ -202,22 +231,11 @@ TEST(MultiViewTriangulator, MedianErrorUnderHalfAMillimetreWithPointTwoPixelNois
   auto triangulator = MultiViewTriangulator::Create(cameras);
   ASSERT_TRUE(triangulator.ok()) << triangulator.status().ToString();
   std::mt19937_64 rng(11);
-  std::normal_distribution<double> noise(0.0, 0.2);
   std::vector<double> errors;
   int ghosts = 0;
   for (int frame = 0; frame < 10; ++frame) {
     const std::vector<Eigen::Vector3d> truth = CubeMarkers(106, 100 + uint64_t(frame));
-    std::vector<CameraBlobs> blobs(cameras.size());
-    for (size_t c = 0; c < cameras.size(); ++c) {
-      blobs[c].valid = true;
-      for (const Eigen::Vector3d& p : truth) {
-        Eigen::Vector2d pixel;
-        if (!cameras[c].Project(p, &pixel) || !cameras[c].intrinsics.Contains(pixel)) continue;
-        Blob b;
-        b.pixel = pixel + Eigen::Vector2d(noise(rng), noise(rng));
-        blobs[c].blobs.push_back(b);
-      }
-    }
+    const std::vector<CameraBlobs> blobs = ProjectedBlobs(cameras, truth, {}, {}, &rng, 0.2);
     triangulator->Reset();  // new random markers: nothing to track
     MarkerFrame out;
     ASSERT_TRUE(triangulator->Triangulate(blobs, frame * 8'333'333, &out).ok());
@@ -285,20 +303,7 @@ TEST(MultiViewTriangulator, KeepsTrackedMarkersThroughADroppedCameraAndTwoViews)
   ASSERT_TRUE(triangulator.ok());
   const std::vector<Eigen::Vector3d> truth = CubeMarkers(30, 7);
   auto blobs_of = [&](const std::vector<bool>& camera_valid) {
-    std::vector<CameraBlobs> blobs(cameras.size());
-    for (size_t c = 0; c < cameras.size(); ++c) {
-      blobs[c].valid = camera_valid[c];
-      if (!camera_valid[c]) continue;
-      for (const Eigen::Vector3d& p : truth) {
-        Eigen::Vector2d pixel;
-        if (cameras[c].Project(p, &pixel) && cameras[c].intrinsics.Contains(pixel)) {
-          Blob b;
-          b.pixel = pixel;
-          blobs[c].blobs.push_back(b);
-        }
-      }
-    }
-    return blobs;
+    return ProjectedBlobs(cameras, truth, camera_valid);
   };
   MarkerFrame out;
   ASSERT_TRUE(triangulator->Triangulate(blobs_of({true, true, true, true}), 0, &out).ok());
@@ -328,20 +333,9 @@ TEST(MultiViewTriangulator, BirthsMarkersSeenByTwoCamerasOnlyOnceTheyLast) {
     return truth;
   };
   auto blobs_at = [&](int frame) {
-    const std::vector<Eigen::Vector3d> truth = truth_at(frame);
-    std::vector<CameraBlobs> blobs(cameras.size());
-    for (size_t c = 0; c < cameras.size(); ++c) {
-      blobs[c].valid = true;
-      for (size_t m = c < 2 ? 0 : kHidden; m < truth.size(); ++m) {
-        Eigen::Vector2d pixel;
-        if (cameras[c].Project(truth[m], &pixel) && cameras[c].intrinsics.Contains(pixel)) {
-          Blob b;
-          b.pixel = pixel;
-          blobs[c].blobs.push_back(b);
-        }
-      }
-    }
-    return blobs;
+    return ProjectedBlobs(cameras, truth_at(frame), {}, [&](size_t camera, size_t marker) {
+      return camera < 2 || marker >= kHidden;
+    });
   };
   auto triangulator = MultiViewTriangulator::Create(cameras);
   ASSERT_TRUE(triangulator.ok());
@@ -389,24 +383,12 @@ TEST(MultiViewTriangulator, TwoCamerasAloneBirthNoGhosts) {
   ASSERT_TRUE(triangulator.ok());
   const std::vector<Eigen::Vector3d> start = CubeMarkers(20, 23);
   std::mt19937_64 rng(5);
-  std::normal_distribution<double> noise(0.0, 0.2);
   int ghosts = 0;
   size_t found = 0;
   for (int frame = 0; frame < 8; ++frame) {
     std::vector<Eigen::Vector3d> truth = start;
     for (Eigen::Vector3d& p : truth) p += Eigen::Vector3d(-1.0, 2.0, 0.5) * frame;
-    std::vector<CameraBlobs> blobs(cameras.size());
-    for (size_t c = 0; c < cameras.size(); ++c) {
-      blobs[c].valid = true;
-      for (const Eigen::Vector3d& p : truth) {
-        Eigen::Vector2d pixel;
-        if (cameras[c].Project(p, &pixel) && cameras[c].intrinsics.Contains(pixel)) {
-          Blob b;
-          b.pixel = pixel + Eigen::Vector2d(noise(rng), noise(rng));
-          blobs[c].blobs.push_back(b);
-        }
-      }
-    }
+    const std::vector<CameraBlobs> blobs = ProjectedBlobs(cameras, truth, {}, {}, &rng, 0.2);
     MarkerFrame out;
     ASSERT_TRUE(triangulator->Triangulate(blobs, frame * 8'333'333, &out).ok());
     for (const MarkerPoint& p : out.points) ghosts += NearestTruthMm(truth, p.position_mm) > 5.0;
