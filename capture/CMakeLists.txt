@@ -1,3 +1,7 @@
+# The sync box and USB serial numbers (usb_libusb.cc); Debian's libusb-1.0-0-dev.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(MIMIC_LIBUSB REQUIRED IMPORTED_TARGET libusb-1.0)
+
 mimic_add_library(capture
   SOURCES
     src/byte_source.cc
@@ -19,10 +23,15 @@ mimic_add_library(capture
     src/v4l2_camera_set.cc
     src/v4l2_mjpeg.cc
     src/exposure_grouper.cc
+    src/usb_transport.cc
+    src/usb_libusb.cc
+    src/sync_box_protocol.cc
+    src/sync_box.cc
     src/synthetic_cameras.cc
     src/blob_detector.cc
     src/triangulation.cc
     src/camera_markers.cc
+    src/camera_recording.cc
   PUBLIC_DEPS mimic::core mimic::calib
-  PRIVATE_DEPS opencv::imgproc opencv::core opencv::imgcodecs)
+  PRIVATE_DEPS opencv::imgproc opencv::core opencv::imgcodecs PkgConfig::MIMIC_LIBUSB)
 

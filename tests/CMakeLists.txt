@@ -31,13 +31,29 @@ mimic_add_test(capture_test
     capture/vmc_test.cc
   DEPS mimic::capture mimic::retarget mimic_test_support nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
-# The V4L2 cameras against a fake kernel; tests/vivid runs them against the real one.
+# The V4L2 cameras against a fake kernel; tests/vivid runs them against the real one. The sync
+# box against a fake USB bus.
 mimic_add_test(camera_capture_test
   SOURCES capture/v4l2_camera_test.cc capture/fake_v4l2_io.cc
+    capture/sync_box_test.cc capture/fake_usb_transport.cc
   DEPS mimic::capture)
 
+# The sync box through libusb itself, against a USB device umockdev emulates; umockdev-wrapper
+# preloads its library, which the sanitizers' runtimes do not allow, so only in plain builds.
+if(NOT MIMIC_SANITIZE)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(MIMIC_UMOCKDEV REQUIRED IMPORTED_TARGET umockdev-1.0)
+  find_program(MIMIC_UMOCKDEV_WRAPPER umockdev-wrapper REQUIRED)
+  add_executable(sync_box_umockdev_test capture/sync_box_umockdev_test.cc)
+  target_compile_options(sync_box_umockdev_test PRIVATE ${MIMIC_WARNING_FLAGS})
+  target_link_libraries(sync_box_umockdev_test
+    PRIVATE mimic::capture PkgConfig::MIMIC_UMOCKDEV GTest::gmock GTest::gtest_main)
+  add_test(NAME sync_box_umockdev_test
+    COMMAND ${MIMIC_UMOCKDEV_WRAPPER} $<TARGET_FILE:sync_box_umockdev_test>)
+endif()
+
 mimic_add_test(cameras_test
-  SOURCES capture/synthetic_cameras_test.cc capture/triangulation_test.cc
+  SOURCES capture/synthetic_cameras_test.cc capture/triangulation_test.cc capture/camera_recording_test.cc
   DEPS mimic::capture mimic_test_support)
 
 mimic_add_test(app_test

@@ -1,12 +1,18 @@
-// `mimic info TAKE.c3d [--json]`: what a take holds and how complete it is.
+// `mimic info TAKE.c3d [--json]`: what a take holds and how complete it is; or what a recording of
+// the cameras' images (`mimic live --record-images`) holds.
 #include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "commands.h"
 #include "mimic/capture/c3d_reader.h"
+#include "mimic/capture/camera_recording.h"
 
 namespace mimic::app {
 namespace {
@@ -127,29 +133,116 @@ json SummarizeTake(const capture::C3dTake& take) {
   return s;
 }
 
+bool IsJournal(const std::string& path) {
+  char magic[8] = {};
+  std::ifstream file(path, std::ios::binary);
+  return file.read(magic, sizeof magic) && std::memcmp(magic, "MIMICJNL", sizeof magic) == 0;
+}
+
+// Plays the whole recording as fast as it reads: cameras, sets, duration and damage.
+Result<json> SummarizeCameraRecording(const std::string& path) {
+  auto replay = capture::RecordedCameraSource::Open(path);
+  if (!replay.ok()) return replay.status();
+  capture::CameraFrameSet set;
+  int64_t sets = 0, first_number = 0, last_number = 0, first_ns = 0, last_ns = 0;
+  while (true) {
+    auto more = (*replay)->Next(&set, 0);
+    if (!more.ok()) return more.status();
+    if (!*more) break;
+    if (sets++ == 0) {
+      first_number = set.number;
+      first_ns = set.exposure_ns;
+    }
+    last_number = set.number;
+    last_ns = set.exposure_ns;
+  }
+  const capture::CameraSourceHealth health = (*replay)->Health();
+  json cameras = json::array();
+  for (size_t c = 0; c < (*replay)->cameras().size(); ++c) {
+    const capture::CameraInfo& info = (*replay)->cameras()[c];
+    cameras.push_back({{"id", info.id},
+                       {"label", info.label},
+                       {"width", info.width},
+                       {"height", info.height},
+                       {"frames_per_second", info.frames_per_second},
+                       {"pixel_format", info.pixel_format},
+                       {"images", health.cameras[c].frames}});
+  }
+  json s;
+  s["file"] = path;
+  s["file_size_bytes"] = std::filesystem::file_size(path);
+  s["kind"] = capture::kCameraJournalKind;
+  s["every_n"] = (*replay)->every_n();
+  s["cameras"] = std::move(cameras);
+  s["sets"] = sets;
+  s["first_set_number"] = first_number;
+  s["last_set_number"] = last_number;
+  // By the numbers: sets left out while recording (the disk fell behind) or lost to damage. In
+  // doubles, as numbers in a damaged file can be anything.
+  const double expected =
+      sets > 0 ? std::floor((double(last_number) - double(first_number)) / (*replay)->every_n()) + 1.0 : 0.0;
+  s["sets_missing"] = int64_t(std::clamp(expected - double(sets), 0.0, 1e18));
+  s["duration_s"] = (double(last_ns) - double(first_ns)) * 1e-9;
+  s["warnings"] = (*replay)->warnings();
+  return s;
+}
+
+void PrintCameraRecording(const json& s) {
+  std::cout << "file       " << s["file"].get<std::string>() << " (" << s["file_size_bytes"].get<uint64_t>()
+            << " bytes)\n";
+  const int every_n = s["every_n"].get<int>();
+  std::cout << "recording  the cameras' images of "
+            << (every_n == 1 ? std::string("every set") : "1 set in " + std::to_string(every_n)) << "\n";
+  std::cout << "cameras    " << s["cameras"].size() << "\n";
+  for (const json& c : s["cameras"]) {
+    std::cout << "           " << c["id"].get<std::string>() << "  " << c["width"].get<int>() << "x"
+              << c["height"].get<int>() << " " << c["pixel_format"].get<std::string>() << " "
+              << Fixed(c["frames_per_second"].get<double>(), 0) << " Hz, " << c["images"].get<int64_t>()
+              << " images  (" << c["label"].get<std::string>() << ")\n";
+  }
+  std::cout << "sets       " << s["sets"].get<int64_t>() << " (numbers "
+            << s["first_set_number"].get<int64_t>() << ".." << s["last_set_number"].get<int64_t>() << ", "
+            << Fixed(s["duration_s"].get<double>(), 2) << " s), " << s["sets_missing"].get<int64_t>()
+            << " missing\n";
+  for (const json& w : s["warnings"]) std::cout << "warning    " << w.get<std::string>() << "\n";
+}
+
 }  // namespace
 
 void AddInfoCommand(CLI::App& cli, int* exit_code) {
   auto* cmd = cli.add_subcommand("info",
-                                 "Summarise a C3D take: writer, format, rate, frames, labels, gaps, "
-                                 "analog, events");
+                                 "Summarise a C3D take (writer, format, rate, frames, labels, gaps, "
+                                 "analog, events) or a recording of the cameras' images");
   static std::string path;
   static bool as_json = false;
-  cmd->add_option("take", path, "C3D file")->required();
+  cmd->add_option("take", path, "C3D file, or cameras.journal (mimic live --record-images)")->required();
   cmd->add_flag("--json", as_json, "Print the summary as JSON");
   cmd->callback([exit_code] {
+    // Device labels need not be UTF-8, nor need a C3D's: replace what is not rather than fail.
+    const auto print = [](const json& summary, void (*as_text)(const json&)) {
+      if (as_json) {
+        std::cout << summary.dump(2, ' ', false, json::error_handler_t::replace) << "\n";
+      } else {
+        as_text(summary);
+      }
+    };
+    if (IsJournal(path)) {
+      auto summary = SummarizeCameraRecording(path);
+      if (!summary.ok()) {
+        std::cerr << "mimic info: " << summary.status().ToString() << "\n";
+        *exit_code = 1;
+        return;
+      }
+      print(*summary, PrintCameraRecording);
+      return;
+    }
     auto take = capture::ReadC3d(path);
     if (!take.ok()) {
       std::cerr << "mimic info: " << take.status().ToString() << "\n";
       *exit_code = 1;
       return;
     }
-    if (as_json) {
-      // Labels from other systems need not be UTF-8: replace what is not rather than fail.
-      std::cout << SummarizeTake(*take).dump(2, ' ', false, json::error_handler_t::replace) << "\n";
-    } else {
-      PrintText(SummarizeTake(*take));
-    }
+    print(SummarizeTake(*take), PrintText);
   });
 }
 

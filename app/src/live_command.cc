@@ -18,7 +18,9 @@
 #include "mimic/app/live_pipeline.h"
 #include "mimic/app/session_recording.h"
 #include "mimic/calib/calibration.h"
+#include "mimic/capture/camera_recording.h"
 #include "mimic/capture/replay_source.h"
+#include "mimic/capture/sync_box.h"
 #include "mimic/capture/v4l2_camera.h"
 #include "mimic/capture/v4l2_camera_set.h"
 #include "video_sink.h"
@@ -99,46 +101,140 @@ Status ApplyConfigFile(const std::string& path, CLI::App* cmd) {
   return Status::Ok();
 }
 
-// The calibrated cameras of `args.cameras`, opened by identity, as the pipeline's marker source.
-// A calibrated camera that is not plugged in is an error naming it: a rig with a camera missing
-// is calibrated again or started without it in the file.
-Result<std::shared_ptr<capture::CameraMarkerSource>> OpenCameras(const LiveArgs& args) {
+constexpr const char* kCameraJournalName = "cameras.journal";
+
+// --sync-box: the box that triggers the cameras, pulsing at their frame rate. The camera set times
+// its sets by the pulses; the health line shows the box.
+Result<std::shared_ptr<capture::SyncBox>> OpenSyncBox(const LiveArgs& args) {
+  if (args.sync_box.empty()) return std::shared_ptr<capture::SyncBox>();
+  if (args.cameras.empty() || !args.camera_replay.empty()) {
+    return InvalidArgument("--sync-box triggers mimic's own cameras: give --cameras, and no --camera-replay");
+  }
+  capture::SyncBoxOptions options;
+  options.device = args.sync_box;
+  options.rate_hz = args.camera_fps;
+  auto box = capture::SyncBox::Open(options);
+  if (!box.ok()) return Status(box.status().code(), "--sync-box: " + box.status().message());
+  return std::shared_ptr<capture::SyncBox>(std::move(box.value()));
+}
+
+std::string SyncBoxText(const capture::SyncBox* box) {
+  if (box == nullptr) return "";
+  const capture::SyncBoxHealth health = box->Health();
+  if (!health.problem.empty()) return "  SYNC BOX: " + health.problem;
+  char text[128];
+  std::snprintf(text,
+                sizeof text,
+                "  sync %lld pulses, %lld missed, drift %+.1f ppm, jitter %.1f us",
+                (long long)health.pulses,
+                (long long)health.missed_pulses,
+                health.drift_ppm,
+                health.jitter_us);
+  return text;
+}
+
+// mimic's own cameras as the pipeline's marker source, with what RunLive watches of them.
+struct OpenedCameras {
+  std::shared_ptr<capture::CameraMarkerSource> markers;
+  capture::RecordingCameraSource* recording = nullptr;    // inside `markers`; with --record-images
+  const capture::RecordedCameraSource* replay = nullptr;  // inside `markers`; with --camera-replay
+};
+
+// The calibrated cameras of `args.cameras`, opened by identity, or the recording of them that
+// --camera-replay names, played in real time; their images recorded with --record-images. A
+// calibrated camera that is not plugged in is an error naming it: a rig with a camera missing is
+// calibrated again or started without it in the file. A recording's cameras must all be in the
+// calibration, as plugged-in ones must.
+Result<OpenedCameras> OpenCameras(const LiveArgs& args, const std::shared_ptr<capture::SyncBox>& sync_box) {
   auto calibration = calib::ReadRigCalibration(args.cameras);
   if (!calibration.ok()) return calibration.status();
-  capture::V4l2CameraSetOptions set;
-  for (const calib::CameraModel& camera : calibration->cameras) {
-    capture::V4l2CameraOptions c;
-    c.device = camera.id;
-    c.pixel_format = args.camera_format;
-    c.width = camera.intrinsics.width;
-    c.height = camera.intrinsics.height;
-    c.frames_per_second = args.camera_fps;
-    c.exposure_us = args.exposure_us;
-    c.gain = args.gain;
-    c.mjpeg_decoder = capture::DecodeMjpegToGrey;
-    set.cameras.push_back(c);
+  OpenedCameras opened;
+  std::unique_ptr<capture::CameraFrameSource> frames;
+  std::vector<calib::CameraModel> models;
+  if (!args.camera_replay.empty()) {
+    capture::RecordedCameraOptions replay_options;
+    replay_options.real_time = true;
+    auto replay = capture::RecordedCameraSource::Open(args.camera_replay, replay_options);
+    if (!replay.ok()) return replay.status();
+    std::vector<std::string> ids;
+    for (const capture::CameraInfo& info : (*replay)->cameras()) ids.push_back(info.id);
+    auto match = calib::MatchCameras(*calibration, ids, args.cameras);
+    if (!match.ok()) return match.status();
+    for (const size_t index : *match) models.push_back(calibration->cameras[index]);
+    opened.replay = replay->get();
+    frames = std::move(replay.value());
+  } else {
+    capture::V4l2CameraSetOptions set;
+    for (const calib::CameraModel& camera : calibration->cameras) {
+      capture::V4l2CameraOptions c;
+      c.device = camera.id;
+      c.pixel_format = args.camera_format;
+      c.width = camera.intrinsics.width;
+      c.height = camera.intrinsics.height;
+      c.frames_per_second = args.camera_fps;
+      c.exposure_us = args.exposure_us;
+      c.gain = args.gain;
+      c.mjpeg_decoder = capture::DecodeMjpegToGrey;
+      set.cameras.push_back(c);
+    }
+    set.sync_box = sync_box;
+    auto cameras = capture::V4l2CameraSet::Open(set);
+    if (!cameras.ok())
+      return Status(cameras.status().code(), args.cameras + ": " + cameras.status().message());
+    frames = std::move(cameras.value());
+    models = calibration->cameras;
   }
-  auto opened = capture::V4l2CameraSet::Open(set);
-  if (!opened.ok()) return Status(opened.status().code(), args.cameras + ": " + opened.status().message());
+  const double fps = frames->cameras().empty() || frames->cameras()[0].frames_per_second <= 0.0
+                         ? args.camera_fps
+                         : frames->cameras()[0].frames_per_second;
+  if (args.record_images) {
+    // The session recorder refuses a folder that holds a session; refused here first, the old
+    // session does not get a camera journal either.
+    const std::filesystem::path dir(args.record_dir);
+    if (std::filesystem::exists(dir / kRawJournalName)) {
+      return FailedPrecondition(args.record_dir + " holds a session: record into a new folder");
+    }
+    capture::CameraRecordingOptions recording_options;
+    recording_options.every_n = args.record_images_every;
+    auto recording = capture::RecordingCameraSource::Create(
+        std::move(frames), dir / kCameraJournalName, recording_options);
+    if (!recording.ok()) return recording.status();
+    opened.recording = recording->get();
+    frames = std::move(recording.value());
+  }
   capture::CameraMarkerOptions marker_options;
-  marker_options.mask_sets = int(std::lround(args.mask_seconds * args.camera_fps));
-  auto source =
-      capture::CameraMarkerSource::Create(std::move(opened.value()), calibration->cameras, marker_options);
+  marker_options.mask_sets = int(std::lround(args.mask_seconds * fps));
+  auto source = capture::CameraMarkerSource::Create(std::move(frames), std::move(models), marker_options);
   if (!source.ok()) return source.status();
   if (marker_options.mask_sets > 0) {
     std::cout << "learning the reflection mask: keep the volume empty for " << args.mask_seconds << " s\n";
     MIMIC_RETURN_IF_ERROR((*source)->LearnReflections(2000));
   }
-  return std::shared_ptr<capture::CameraMarkerSource>(std::move(source.value()));
+  opened.markers = std::move(source.value());
+  return opened;
 }
 
-// `face` is the shipped face, loaded when there is a template to drive it with.
-Result<LiveOptions> MakeLiveOptions(const LiveArgs& args, const ShippedFace* face) {
+// `face` is the shipped face, loaded when there is a template to drive it with. `replay` is set
+// to the camera recording being replayed, if any. `sync_box`: --sync-box's, or null.
+Result<LiveOptions> MakeLiveOptions(const LiveArgs& args,
+                                    const ShippedFace* face,
+                                    const capture::RecordedCameraSource** replay,
+                                    const std::shared_ptr<capture::SyncBox>& sync_box) {
   LiveOptions options;
+  if (args.record_images && (args.cameras.empty() || args.record_dir.empty())) {
+    return InvalidArgument(
+        "--record-images records mimic's own cameras beside the session: give --cameras "
+        "and --record DIR");
+  }
+  if (!args.camera_replay.empty() && args.cameras.empty()) {
+    return InvalidArgument("--camera-replay needs the calibration of the recorded cameras: give --cameras");
+  }
   if (!args.cameras.empty()) {
-    auto cameras = OpenCameras(args);
+    auto cameras = OpenCameras(args, sync_box);
     if (!cameras.ok()) return cameras.status();
-    options.cameras = std::move(cameras.value());
+    options.cameras = std::move(cameras->markers);
+    options.image_recording = cameras->recording;
+    *replay = cameras->replay;
   }
   auto server = capture::UdpEndpoint::Parse(args.natnet);
   if (!server.ok()) return server.status();
@@ -221,7 +317,7 @@ struct FaceView {
   }
 };
 
-std::string HealthLine(const LivePipeline& pipeline, double t_s) {
+std::string HealthLine(const LivePipeline& pipeline, double t_s, const capture::SyncBox* sync_box) {
   const LiveCounters& c = pipeline.counters();
   const LatencySummary latency = pipeline.Latencies();
   char audio[96] = "";
@@ -234,12 +330,22 @@ std::string HealthLine(const LivePipeline& pipeline, double t_s) {
                   double(c.audio_samples.load()) / double(c.audio_rate_hz.load()),
                   (long long)c.audio_overruns.load());
   }
-  char text[640];
+  char images[96] = "";
+  if (c.images_failed.load()) {
+    std::snprintf(images, sizeof images, "  IMAGES FAILED");
+  } else if (c.recording_images.load()) {
+    std::snprintf(images,
+                  sizeof images,
+                  "  images %lld left out %lld",
+                  (long long)c.images_recorded.load(),
+                  (long long)c.images_left_out.load());
+  }
+  char text[736];
   std::snprintf(
       text,
       sizeof text,
       "live  t=%6.1fs  fps %6.1f  frames %lld  markers %lld seen / %lld labeled  never came %lld  dropped "
-      "%lld  late %lld  ready p50 %.3f p99 %.3f ms  shown p99 %.1f ms%s%s",
+      "%lld  late %lld  ready p50 %.3f p99 %.3f ms  shown p99 %.1f ms%s%s%s",
       t_s,
       pipeline.frames_per_second(),
       (long long)c.frames.load(),
@@ -252,8 +358,9 @@ std::string HealthLine(const LivePipeline& pipeline, double t_s) {
       latency.ready.p99_ms,
       latency.shown.p99_ms,
       c.recording.load() ? "  REC" : (c.recording_failed.load() ? "  RECORDING FAILED" : ""),
+      images,
       audio);
-  return text;
+  return text + SyncBoxText(sync_box);
 }
 
 // The box the views frame: the driven head, or the points when there is no face.
@@ -279,14 +386,23 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
     if (!loaded.ok()) return fail(loaded.status());
     face = std::move(loaded.value());
   }
-  auto options = MakeLiveOptions(args, face ? &*face : nullptr);
+  auto sync_box = OpenSyncBox(args);
+  if (!sync_box.ok()) return fail(sync_box.status());
+  const capture::RecordedCameraSource* replay = nullptr;
+  auto options = MakeLiveOptions(args, face ? &*face : nullptr, &replay, *sync_box);
   if (!options.ok()) return fail(options.status());
   auto created = LivePipeline::Create(std::move(options.value()));
   if (!created.ok()) return fail(created.status());
   LivePipeline& pipeline = **created;
   std::cout << pipeline.setup_text();
   for (const auto& [label, value] : pipeline.HealthLines()) {
-    if (label == "listening" || label == "recording") std::cout << label << ": " << value << "\n";
+    if (label == "listening" || label == "recording" || label == "images")
+      std::cout << label << ": " << value << "\n";
+  }
+  if (replay != nullptr) std::cout << "replaying the cameras' images of " << args.camera_replay << "\n";
+  if (*sync_box) {
+    std::cout << (*sync_box)->Name() << ": firmware \"" << (*sync_box)->info().firmware
+              << "\", triggering at " << args.camera_fps << " Hz\n";
   }
   std::cout.flush();
 
@@ -302,16 +418,17 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
   auto elapsed_s = [&] {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   };
+  // A replay ends the session when it has played out, as a take's end does.
   auto done = [&] {
     return g_interrupted.load() || (args.duration_s > 0.0 && elapsed_s() >= args.duration_s) ||
-           (finished && finished());
+           (finished && finished()) || (replay != nullptr && replay->finished());
   };
   double next_report_s = 1.0, next_problems_s = 0.0;
   size_t last_problem_count = 0;
   auto report = [&] {
     if (elapsed_s() < next_report_s) return;
     next_report_s += 1.0;
-    std::cout << HealthLine(pipeline, elapsed_s()) << "\n";
+    std::cout << HealthLine(pipeline, elapsed_s(), sync_box->get()) << "\n";
     // Problems when they change, and as a reminder every 10 s while they last.
     const std::vector<std::string> problems = pipeline.Problems();
     if (problems.size() != last_problem_count || (!problems.empty() && elapsed_s() >= next_problems_s)) {
@@ -428,7 +545,10 @@ int RunLive(const LiveArgs& args, const std::function<bool()>& finished) {
   std::signal(SIGTERM, SIG_DFL);
 
   const Status stopped = pipeline.Stop();
-  std::cout << "total " << HealthLine(pipeline, elapsed_s()) << "\n";
+  std::cout << "total " << HealthLine(pipeline, elapsed_s(), sync_box->get()) << "\n";
+  if (replay != nullptr) {
+    for (const std::string& warning : replay->warnings()) std::cout << "camera replay: " << warning << "\n";
+  }
   // What was recorded is reported even when part of it (the audio) failed.
   if (const std::string recorded = pipeline.recording_text(); !recorded.empty())
     std::cout << "recorded " << args.record_dir << ": " << recorded << "\n";
@@ -468,13 +588,31 @@ void AddLiveCommand(CLI::App& cli, int* exit_code) {
   cmd->add_option("--camera-format", args.camera_format, "GREY, YUYV or MJPG (default: the best offered)");
   cmd->add_option("--camera-fps", args.camera_fps, "Frame rate asked of the cameras")->capture_default_str();
   cmd->add_option(
+      "--sync-box",
+      args.sync_box,
+      "A USB sync box (docs/sync-box.md) that triggers the cameras at --camera-fps: VID:PID[:SERIAL] "
+      "in hex; its pulses time the camera sets");
+  cmd->add_option(
       "--exposure-us", args.exposure_us, "Manual exposure in microseconds (-1: the camera's own)");
   cmd->add_option("--gain", args.gain, "Manual gain in the camera's units (-1: the camera's own)");
   cmd->add_option("--mask-seconds",
                   args.mask_seconds,
                   "Learn the cameras' reflection mask from this much empty scene before starting");
+  cmd->add_option("--camera-replay",
+                  args.camera_replay,
+                  "Play a recording of the cameras' images (--record-images) in real time instead of the "
+                  "cameras, through the same blobs and triangulation; ends when it has played out");
   cmd->add_option(
       "--record", args.record_dir, "Record the session (raw stream and labeled) into this new folder");
+  cmd->add_flag("--record-images",
+                args.record_images,
+                "With --cameras: record the cameras' images too (cameras.journal in the --record folder), to "
+                "process the session again or replay it with --camera-replay");
+  cmd->add_option("--record-images-every",
+                  args.record_images_every,
+                  "Record the images of every Nth set only (4 cameras of 640x480 at 120 Hz are 147 MB/s)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
   cmd->add_option("--audio-in",
                   args.audio_in,
                   "Record the performer's voice beside the markers (audio.wav in the --record folder): an "

@@ -34,6 +34,12 @@ struct LiveArgs {
   int exposure_us = -1;  // -1: the camera's own
   int gain = -1;
   double mask_seconds = 0.0;  // learn the reflection mask from this much empty scene first
+  // The USB sync box that triggers the cameras at camera_fps: VID:PID[:SERIAL]; empty: none.
+  std::string sync_box;
+  // A recording of the cameras' images played in real time instead of the cameras themselves.
+  std::string camera_replay;
+  bool record_images = false;   // the cameras' images into the --record folder too
+  int record_images_every = 1;  // of the sets, every Nth
   // The performer's voice, recorded beside the markers: an ALSA device or file:PATH; empty: none.
   std::string audio_in;
   unsigned audio_rate_hz = 48000;

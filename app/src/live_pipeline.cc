@@ -99,6 +99,8 @@ Status LiveOptions::Validate() const {
   if (process_queue_frames < 2) return InvalidArgument("live: process_queue_frames must be >= 2");
   if (open_audio && record_dir.empty())
     return InvalidArgument("live: the audio input is recorded beside the markers: give --record DIR");
+  if (image_recording != nullptr && !cameras)
+    return InvalidArgument("live: an image recording needs the cameras it records");
   MIMIC_RETURN_IF_ERROR(tracking.Validate());
   return retarget.Validate();
 }
@@ -170,6 +172,7 @@ struct LivePipeline::Impl {
   // Once a second: the frame and packet rates, and the source's status republished.
   void UpdateRates(const LiveCounters& counters, int64_t now_ns, RateWindow* window);
   void PublishClientStatus(const LiveCounters& counters, int64_t now_ns);
+  void PublishImageRecording(LiveCounters* counters) const;
   void Process(LiveCounters* counters);
   void Record(LiveCounters* counters);
   void CaptureAudio(LiveCounters* counters);
@@ -328,6 +331,7 @@ Status LivePipeline::Start() {
   m.started = true;
   m.started_ns = SteadyNowNs();
   counters_.recording = m.recorder.has_value();
+  counters_.recording_images = m.options.image_recording != nullptr;
   if (m.recorder) m.record_thread = std::jthread([this] { impl_->Record(&counters_); });
   if (m.audio) {
     m.audio_done = false;
@@ -454,6 +458,7 @@ void LivePipeline::Impl::ReceiveCameras(LiveCounters* counters) {
     auto got = options.cameras->Next(&decoded.points, 50);
     const int64_t now = SteadyNowNs();
     UpdateRates(*counters, now, &rates);
+    if (rates.start_ns == now) PublishImageRecording(counters);  // a new second began
     if (!got.ok()) {
       NoteReceiveError(got.status());
       continue;
@@ -502,6 +507,14 @@ void LivePipeline::Impl::PublishClientStatus(const LiveCounters& counters, int64
   if (client->last_sender()) last_sender = capture::AddressToString(*client->last_sender());
   bitstream = client->version().ToString() + (client->version_confirmed() ? "" : " (assumed)");
   diagnosis = std::move(lines);
+}
+
+void LivePipeline::Impl::PublishImageRecording(LiveCounters* counters) const {
+  if (options.image_recording == nullptr) return;
+  const capture::CameraRecordingHealth health = options.image_recording->RecordingHealth();
+  counters->images_recorded.store(health.sets_recorded, std::memory_order_relaxed);
+  counters->images_left_out.store(health.sets_left_out, std::memory_order_relaxed);
+  counters->images_failed.store(!health.error.empty(), std::memory_order_relaxed);
 }
 
 void LivePipeline::Impl::FillShown(const tracking::OnlineFrame* tracked,
@@ -779,7 +792,13 @@ Status LivePipeline::Stop() {
   if (m.process_thread.joinable()) m.process_thread.join();
   if (m.audio_thread.joinable()) m.audio_thread.join();
   if (m.record_thread.joinable()) m.record_thread.join();
-  if (!m.recorder) return Status::Ok();
+  Status images;
+  if (m.options.image_recording != nullptr) {
+    images = m.options.image_recording->Close();
+    m.PublishImageRecording(&counters_);
+    counters_.recording_images = false;
+  }
+  if (!m.recorder) return images;
   counters_.recording = false;
   {
     std::lock_guard lock(m.text_mutex);
@@ -793,8 +812,18 @@ Status LivePipeline::Stop() {
     if (!audio_report.ok()) return audio_report.status();
     text += "\n" + audio_report->ToText();
   }
+  if (m.options.image_recording != nullptr) {
+    const capture::CameraRecordingHealth health = m.options.image_recording->RecordingHealth();
+    text += "\nimages: " + std::to_string(health.sets_recorded) + " sets in " +
+            m.options.image_recording->path().string() + " (" + Fixed(double(health.bytes) * 1e-6, 1) +
+            " MB), " + std::to_string(health.sets_left_out) + " left out";
+  }
   std::lock_guard lock(m.text_mutex);
   m.recording_report = std::move(text);
+  if (!images.ok()) {
+    return Status(images.code(),
+                  "the markers are recorded, the cameras' images not all: " + images.message());
+  }
   // The markers are on disk; the session still failed to record what was asked of it.
   if (!m.audio_failure.ok()) {
     return Status(m.audio_failure.code(),
@@ -851,6 +880,14 @@ std::vector<std::string> LivePipeline::Problems() const {
   if (counters_.audio_overruns.load() > 0) {
     problems.push_back("audio: " + std::to_string(counters_.audio_overruns.load()) +
                        " periods lost to overruns (silence stands in their place)");
+  }
+  if (m.options.image_recording != nullptr) {
+    const capture::CameraRecordingHealth images = m.options.image_recording->RecordingHealth();
+    if (!images.error.empty()) problems.push_back("IMAGES NOT RECORDED: " + images.error);
+    if (images.sets_left_out > 0) {
+      problems.push_back("the disk fell behind the cameras: " + std::to_string(images.sets_left_out) +
+                         " sets are not in the image recording");
+    }
   }
   if (counters_.record_dropped.load() > 0) {
     problems.push_back("the recorder fell behind: " + std::to_string(counters_.record_dropped.load()) +
@@ -921,6 +958,15 @@ std::vector<std::pair<std::string, std::string>> LivePipeline::HealthLines() con
                  " datagrams";
   }
   lines.emplace_back("recording", recording);
+  if (m.options.image_recording != nullptr) {
+    const capture::CameraRecordingHealth images = m.options.image_recording->RecordingHealth();
+    lines.emplace_back("images",
+                       images.error.empty() ? "to " + m.options.image_recording->path().string() + ": " +
+                                                  std::to_string(images.sets_recorded) + " sets, " +
+                                                  Fixed(double(images.bytes) * 1e-6, 1) + " MB, " +
+                                                  std::to_string(images.sets_left_out) + " left out"
+                                            : "FAILED: " + images.error);
+  }
   if (m.options.open_audio) {
     std::string audio;
     {
@@ -989,6 +1035,9 @@ std::string LivePipeline::ToJson() const {
       {"audio_samples", c.audio_samples.load()},
       {"audio_overruns", c.audio_overruns.load()},
       {"audio_failed", c.audio_failed.load()},
+      {"images_recorded", c.images_recorded.load()},
+      {"images_left_out", c.images_left_out.load()},
+      {"images_failed", c.images_failed.load()},
   };
   return j.dump(2);
 }

@@ -11,6 +11,8 @@
 #include <cstring>
 #include <map>
 
+#include "mimic/capture/usb_transport.h"
+
 namespace mimic::capture {
 namespace {
 
@@ -69,19 +71,39 @@ std::string Basename(const std::string& path) {
   return slash == std::string::npos ? path : path.substr(slash + 1);
 }
 
-// "videoN" -> N; -1 for other names.
-int NodeNumber(const std::string& name) {
-  if (name.size() <= 5 || name.compare(0, 5, "video") != 0) return -1;
+// "12" -> 12; nullopt for anything but a few decimal digits.
+std::optional<int> DecimalNumber(const std::string& text) {
+  if (text.empty()) return std::nullopt;
   int number = 0;
-  for (size_t i = 5; i < name.size(); ++i) {
-    if (name[i] < '0' || name[i] > '9' || number > 1000000) return -1;
-    number = number * 10 + (name[i] - '0');
+  for (char c : text) {
+    if (c < '0' || c > '9' || number > 1000000) return std::nullopt;
+    number = number * 10 + (c - '0');
   }
   return number;
 }
 
+// "videoN" -> N; -1 for other names.
+int NodeNumber(const std::string& name) {
+  if (name.size() <= 5 || name.compare(0, 5, "video") != 0) return -1;
+  return DecimalNumber(name.substr(5)).value_or(-1);
+}
+
+// sysfs devpath "3.2" -> {3, 2}.
+std::optional<std::vector<int>> PortChain(const std::string& devpath) {
+  std::vector<int> ports;
+  for (size_t start = 0; start <= devpath.size();) {
+    const size_t dot = std::min(devpath.find('.', start), devpath.size());
+    const std::optional<int> port = DecimalNumber(devpath.substr(start, dot - start));
+    if (!port) return std::nullopt;
+    ports.push_back(*port);
+    start = dot + 1;
+  }
+  return ports;
+}
+
 // The identities a node could go by, from sysfs: the USB device above the video interface carries
-// the serial number and its port chain; the root hub's parent is the host controller.
+// the serial number and its port chain; the root hub (usbN, of bus N) has the host controller as
+// its parent. A serial number sysfs does not show is read from the device (io.Usb()).
 struct NodeIdentity {
   std::string serial_id;  // "serial:VID:PID:SERIAL"
   std::string port_id;    // "usb-HOSTCONTROLLER-PORTCHAIN"
@@ -101,13 +123,22 @@ NodeIdentity SysfsIdentity(V4l2Io& io, const std::string& node) {
   if (usb.empty()) return identity;
   const auto vendor = io.ReadTextFile(usb + "/idVendor");
   const auto product = io.ReadTextFile(usb + "/idProduct");
-  const auto serial = io.ReadTextFile(usb + "/serial");
-  if (serial && !serial->empty()) {
-    identity.serial_id = "serial:" + vendor.value_or("") + ":" + product.value_or("") + ":" + *serial;
-  }
+  auto serial = io.ReadTextFile(usb + "/serial");
   const auto devpath = io.ReadTextFile(usb + "/devpath");
   std::string hub = usb;
   while (!hub.empty() && Basename(hub).compare(0, 3, "usb") != 0) hub = Parent(hub);
+  if ((!serial || serial->empty()) && io.Usb() != nullptr && devpath && !hub.empty()) {
+    const std::optional<int> bus = DecimalNumber(Basename(hub).substr(3));
+    const std::optional<std::vector<int>> ports = PortChain(*devpath);
+    const std::optional<uint16_t> vendor_id = ParseUsbId(vendor.value_or(""));
+    const std::optional<uint16_t> product_id = ParseUsbId(product.value_or(""));
+    if (bus && ports && vendor_id && product_id) {
+      serial = ReadUsbSerialNumber(*io.Usb(), *bus, *ports, *vendor_id, *product_id);
+    }
+  }
+  if (serial && !serial->empty()) {
+    identity.serial_id = "serial:" + vendor.value_or("") + ":" + product.value_or("") + ":" + *serial;
+  }
   if (devpath && !devpath->empty() && !hub.empty() && !Parent(hub).empty()) {
     identity.port_id = "usb-" + Basename(Parent(hub)) + "-" + *devpath;
   }

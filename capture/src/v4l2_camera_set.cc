@@ -47,6 +47,7 @@ struct V4l2CameraSet::Camera {
   SpscRing<CameraImage> ring;
   std::atomic<int64_t> frames{0}, dropped{0}, reconnects{0};
   std::atomic<int64_t> grouper_dropped{0};  // the consumer's share, published for Health()
+  std::atomic<int> off_pulse{0};            // ExposureGrouper::off_pulse, likewise
   std::atomic<bool> streaming{false};
   std::atomic<bool> failed{false};  // broken for good: not looked for again
   mutable std::mutex mutex;
@@ -64,6 +65,8 @@ struct V4l2CameraSet::Shared {
   std::optional<ExposureGrouper> grouper;  // Next()'s own
   CameraImage scratch;
   std::vector<bool> live;
+  std::vector<SyncPulse> pulses;  // scratch
+  int64_t last_pulse = -1;        // the newest pulse handed to the grouper
   std::atomic<int64_t> sets{0}, incomplete_sets{0};
 };
 
@@ -86,6 +89,7 @@ V4l2CameraSet::V4l2CameraSet(const V4l2CameraSetOptions& options, V4l2Io& io)
     : options_(options), io_(io), shared_(std::make_unique<Shared>()) {}
 
 V4l2CameraSet::~V4l2CameraSet() {
+  if (options_.sync_box) options_.sync_box->SetListener({});
   for (auto& camera : cameras_) camera->thread.request_stop();
   for (auto& camera : cameras_) {
     if (camera->thread.joinable()) camera->thread.join();
@@ -143,6 +147,12 @@ Result<std::unique_ptr<V4l2CameraSet>> V4l2CameraSet::Open(const V4l2CameraSetOp
   set->shared_->grouper.emplace(
       periods, int64_t(double(longest) * options.max_wait_periods), options.queue_frames);
   set->shared_->live.assign(set->cameras_.size(), true);
+  if (options.sync_box) {
+    set->shared_->grouper->SetPulsePeriod(int64_t(std::llround(1e9 / options.sync_box->rate_hz())));
+    set->shared_->pulses.reserve(4096);
+    // A frame waiting for its pulse goes into its set as soon as the pulse is reported.
+    options.sync_box->SetListener([self = set.get()] { self->Notify(); });
+  }
 
   for (size_t index = 0; index < set->cameras_.size(); ++index) {
     set->cameras_[index]->thread =
@@ -263,6 +273,13 @@ Result<bool> V4l2CameraSet::Next(CameraFrameSet* out, int timeout_ms) {
       }
       any_usable = any_usable || !cameras_[c]->failed.load();
     }
+    if (const std::shared_ptr<SyncBox>& box = options_.sync_box) {
+      grouper.SetPulsesLive(box->connected());
+      shared.pulses.clear();
+      box->PulsesAfter(shared.last_pulse, &shared.pulses);
+      for (const SyncPulse& pulse : shared.pulses) grouper.AddPulse(pulse.number, pulse.t_ns);
+      if (!shared.pulses.empty()) shared.last_pulse = shared.pulses.back().number;
+    }
     for (size_t c = 0; c < cameras_.size(); ++c) {
       while (cameras_[c]->ring.TryPop(&shared.scratch)) grouper.Add(int(c), &shared.scratch);
     }
@@ -270,7 +287,10 @@ Result<bool> V4l2CameraSet::Next(CameraFrameSet* out, int timeout_ms) {
     if (grouper.Next(now_ns, out)) {
       shared.sets = grouper.sets();
       shared.incomplete_sets = grouper.incomplete_sets();
-      for (size_t c = 0; c < cameras_.size(); ++c) cameras_[c]->grouper_dropped = grouper.dropped(int(c));
+      for (size_t c = 0; c < cameras_.size(); ++c) {
+        cameras_[c]->grouper_dropped = grouper.dropped(int(c));
+        cameras_[c]->off_pulse = grouper.off_pulse(int(c));
+      }
       return true;
     }
     if (!any_usable) {
@@ -291,14 +311,25 @@ Result<bool> V4l2CameraSet::Next(CameraFrameSet* out, int timeout_ms) {
 
 CameraSourceHealth V4l2CameraSet::Health() const {
   CameraSourceHealth health;
-  for (const auto& camera : cameras_) {
+  for (size_t c = 0; c < cameras_.size(); ++c) {
+    const Camera& camera = *cameras_[c];
     CameraSourceHealth::Camera& entry = health.cameras.emplace_back();
-    entry.frames = camera->frames;
-    entry.dropped = camera->dropped + camera->grouper_dropped;
-    entry.reconnects = camera->reconnects;
-    entry.streaming = camera->streaming;
-    std::lock_guard lock(camera->mutex);
-    entry.problem = camera->problem;
+    entry.frames = camera.frames;
+    entry.dropped = camera.dropped + camera.grouper_dropped;
+    entry.reconnects = camera.reconnects;
+    entry.streaming = camera.streaming;
+    {
+      std::lock_guard lock(camera.mutex);
+      entry.problem = camera.problem;
+    }
+    // A quarter or more off: more than jitter, a camera running on its own clock.
+    if (const int off = camera.off_pulse;
+        entry.problem.empty() && off > int(ExposureGrouper::kLagFrames / 4)) {
+      entry.problem = "v4l2: camera " + infos_[c].id + ": " + std::to_string(off) + " of its last " +
+                      std::to_string(ExposureGrouper::kLagFrames) +
+                      " frames were more than a quarter period off the sync box's pulses: is it in external "
+                      "trigger mode?";
+    }
   }
   health.sets = shared_->sets;
   health.incomplete_sets = shared_->incomplete_sets;

@@ -10,6 +10,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "mimic/capture/usb_transport.h"
+
 namespace mimic::capture {
 namespace {
 
@@ -56,6 +58,8 @@ class SystemIo final : public V4l2Io {
     if (::realpath(path.c_str(), resolved) == nullptr) return std::nullopt;
     return std::string(resolved);
   }
+
+  UsbTransport* Usb() override { return &SystemUsbTransport(); }
 };
 
 }  // namespace

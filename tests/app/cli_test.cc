@@ -16,8 +16,11 @@
 #include <vector>
 
 #include "face_render.h"
+#include "mimic/calib/calibration.h"
 #include "mimic/capture/c3d_reader.h"
 #include "mimic/capture/c3d_writer.h"
+#include "mimic/capture/camera_recording.h"
+#include "mimic/capture/synthetic_cameras.h"
 #include "mimic/face/animation.h"
 #include "mimic/face/obj_mesh.h"
 #include "mimic/face/pose_library.h"
@@ -195,6 +198,92 @@ TEST(MimicCli, LiveCamerasNameWhatIsMissing) {
   const CliRun missing = Mimic({"live", "--cameras", "no-such-rig.json", "--headless", "--duration", "1"});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_NE(missing.output.find("no-such-rig.json"), std::string::npos) << missing.output;
+}
+
+// A recording of the cameras' images played through `mimic live` as plugged-in cameras would be:
+// the session ends when the recording has played out, and records the same images again.
+TEST(MimicCli, LiveReplaysARecordingOfTheCameras) {
+  namespace capture = mimic::capture;
+  mimic::testing::TempDir dir;
+  capture::SyntheticRigOptions rig;
+  rig.cameras = capture::StandardCameraRing(4, 320, 240).value();
+  rig.sets = 60;
+  rig.image.noise_sigma_dn = 2.0;
+  rig.image.marker_diameter_mm = 25.0;
+  rig.markers = [](int64_t time_ns, std::vector<Eigen::Vector3d>* out) {
+    for (int i = 0; i < 8; ++i)
+      out->emplace_back(-350.0 + 100.0 * i, 50.0 * (i % 3) + 1e-7 * double(time_ns), 0.0);
+  };
+  auto recording = capture::RecordingCameraSource::Create(capture::SyntheticCameraRig::Create(rig).value(),
+                                                          dir / "take" / "cameras.journal");
+  ASSERT_TRUE(recording.ok()) << recording.status().ToString();
+  capture::CameraFrameSet set;
+  while ((*recording)->Next(&set, 0).value()) {
+  }
+  ASSERT_TRUE((*recording)->Close().ok());
+  mimic::calib::RigCalibration calibration;
+  calibration.cameras = rig.cameras;
+  calibration.quality.resize(rig.cameras.size());
+  ASSERT_TRUE(mimic::calib::WriteRigCalibration(dir / "rig.json", calibration).ok());
+
+  const CliRun run = Mimic({"live",
+                            "--camera-replay",
+                            (dir / "take" / "cameras.journal").string(),
+                            "--cameras",
+                            (dir / "rig.json").string(),
+                            "--record",
+                            (dir / "again").string(),
+                            "--record-images",
+                            "--headless",
+                            "--duration",
+                            "60",
+                            "--stats",
+                            (dir / "stats.json").string()});
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  EXPECT_NE(run.output.find("replaying the cameras' images"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("images: 60 sets in"), std::string::npos) << run.output;
+  std::ifstream stats_file(dir / "stats.json");
+  const auto stats = nlohmann::json::parse(stats_file, nullptr, false);
+  ASSERT_FALSE(stats.is_discarded());
+  EXPECT_EQ(stats["frames"], 60);
+  EXPECT_EQ(stats["images_recorded"], 60);
+  EXPECT_EQ(stats["images_left_out"], 0);
+  EXPECT_TRUE(std::filesystem::exists(dir / "again" / "raw.c3d"));
+  auto played = capture::RecordedCameraSource::Open(dir / "take" / "cameras.journal");
+  auto recorded = capture::RecordedCameraSource::Open(dir / "again" / "cameras.journal");
+  ASSERT_TRUE(played.ok() && recorded.ok());
+  capture::CameraFrameSet a, b;
+  int sets = 0;
+  while ((*played)->Next(&a, 0).value()) {
+    ASSERT_TRUE((*recorded)->Next(&b, 0).value());
+    EXPECT_EQ(a.number, b.number);
+    EXPECT_EQ(a.exposure_ns, b.exposure_ns);
+    ASSERT_EQ(a.images.size(), b.images.size());
+    for (size_t c = 0; c < a.images.size(); ++c) EXPECT_EQ(a.images[c].pixels, b.images[c].pixels);
+    ++sets;
+  }
+  EXPECT_EQ(sets, 60);
+  EXPECT_FALSE((*recorded)->Next(&b, 0).value());
+
+  const CliRun info = Mimic({"info", (dir / "again" / "cameras.journal").string()});
+  ASSERT_EQ(info.exit_code, 0) << info.output;
+  EXPECT_NE(info.output.find("sets       60 (numbers 0..59"), std::string::npos) << info.output;
+  EXPECT_NE(info.output.find("synthetic-3  320x240"), std::string::npos) << info.output;
+
+  // A calibration of other cameras is refused, naming the recorded camera it lacks.
+  calibration.cameras[2].id = "usb-0000:00:14.0-2";
+  ASSERT_TRUE(mimic::calib::WriteRigCalibration(dir / "other.json", calibration).ok());
+  const CliRun other = Mimic({"live",
+                              "--camera-replay",
+                              (dir / "take" / "cameras.journal").string(),
+                              "--cameras",
+                              (dir / "other.json").string(),
+                              "--headless",
+                              "--duration",
+                              "5"});
+  EXPECT_EQ(other.exit_code, 1);
+  EXPECT_NE(other.output.find("synthetic-2"), std::string::npos) << other.output;
+  EXPECT_NE(other.output.find("other.json"), std::string::npos) << other.output;
 }
 
 TEST(MimicCli, LiveVmcNamesWhatIsWrong) {

@@ -65,6 +65,8 @@ class FakeV4l2Io final : public V4l2Io {
  public:
   void Plug(const FakeCameraSpec& spec);
   void Unplug(const std::string& node);
+  // The USB bus that serial numbers sysfs lacks are read from; none at first. Set before use.
+  void SetUsb(UsbTransport* usb) { usb_ = usb; }
 
   // What the fake saw, for assertions.
   int32_t ControlValue(const std::string& node, uint32_t id) const;
@@ -81,6 +83,7 @@ class FakeV4l2Io final : public V4l2Io {
   std::vector<std::string> ListDirectory(const std::string& path) override;
   std::optional<std::string> ReadTextFile(const std::string& path) override;
   std::optional<std::string> RealPath(const std::string& path) override;
+  UsbTransport* Usb() override { return usb_; }
 
  private:
   struct Buffer {
@@ -115,6 +118,7 @@ class FakeV4l2Io final : public V4l2Io {
   std::map<int, std::shared_ptr<Device>> fds_;
   std::map<void*, std::shared_ptr<Device>> mappings_;
   int next_fd_ = 100;
+  UsbTransport* usb_ = nullptr;
 };
 
 }  // namespace mimic::capture::testing

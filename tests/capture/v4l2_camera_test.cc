@@ -11,8 +11,10 @@
 #include <chrono>
 #include <cstdlib>
 
+#include "fake_usb_transport.h"
 #include "fake_v4l2_io.h"
 #include "mimic/capture/exposure_grouper.h"
+#include "mimic/capture/sync_box.h"
 #include "mimic/capture/v4l2_camera_set.h"
 
 namespace mimic::capture {
@@ -103,6 +105,31 @@ TEST(V4l2Camera, CamerasSharingASerialAreToldApartByPort) {
   ASSERT_EQ(cameras.size(), 2u);
   EXPECT_EQ(cameras[0].id, "usb-0000:00:14.0-1");
   EXPECT_EQ(cameras[1].id, "usb-0000:00:14.0-2");
+}
+
+TEST(V4l2Camera, ASerialNumberSysfsLacksIsReadFromTheDevice) {
+  FakeV4l2Io io;
+  testing::FakeUsbTransport usb;
+  io.SetUsb(&usb);
+  io.Plug(UvcCamera("video0", "", "3.2"));  // sysfs shows no serial for any of them
+  io.Plug(UvcCamera("video2", "", "4"));
+  io.Plug(UvcCamera("video4", "", "5"));
+  testing::FakeUsbDeviceSpec device;
+  device.info = {1, {3, 2}, 0x1d6b, 0x0102, 2};
+  device.strings = {{2, "IRCAM42"}};
+  usb.Plug("has one", device);
+  device.info = {1, {4}, 0x1d6b, 0x0102, 0};
+  usb.Plug("has none", device);
+  device.info = {1, {5}, 0x1d6b, 0x0102, 2};
+  device.open_status = UsbStatus::kAccessDenied;
+  usb.Plug("cannot be opened", device);
+
+  const std::vector<V4l2DeviceInfo> cameras = ListV4l2Cameras(io);
+  ASSERT_EQ(cameras.size(), 3u);
+  EXPECT_EQ(cameras[0].id, "serial:1d6b:0102:IRCAM42");
+  EXPECT_EQ(cameras[1].id, "usb-0000:00:14.0-4");
+  EXPECT_EQ(cameras[2].id, "usb-0000:00:14.0-5");
+  EXPECT_EQ(usb.opens(), 1);  // a device without a serial string is not opened
 }
 
 TEST(V4l2Camera, OpensByIdentityOrPathAndNamesWhatIsConnected) {
@@ -603,6 +630,53 @@ TEST(V4l2CameraSet, GroupsTwoCamerasByExposureTime) {
   const auto controls = (*set)->controls(0);
   ASSERT_NE(FindControl(controls, "exposure_absolute"), nullptr);
   EXPECT_EQ(FindControl(controls, "exposure_absolute")->value, 5);
+}
+
+TEST(V4l2CameraSet, ASyncBoxsPulsesTimeTheSets) {
+  // Triggered cameras: frames on the pulses' 10 ms grid, stamped 1 and 3 ms after them.
+  FakeV4l2Io io;
+  FakeCameraSpec left = Fast(UvcCamera("video0", "LEFT", "1"));
+  left.timestamp_offset_ns = 1 * kMs;
+  FakeCameraSpec right = Fast(UvcCamera("video2", "RIGHT", "2"));
+  right.timestamp_offset_ns = 3 * kMs;
+  io.Plug(left);
+  io.Plug(right);
+  testing::FakeUsbTransport usb;
+  testing::FakeUsbDeviceSpec box_spec = testing::FakeSyncBoxSpec();
+  box_spec.pulse_period_ns = 10 * kMs;
+  box_spec.pulse_delay_ns = 0;
+  usb.Plug("box", box_spec);
+  SyncBoxOptions box_options;
+  box_options.device = "1209:0001";
+  box_options.rate_hz = 100.0;
+  auto box = SyncBox::Open(box_options, usb);
+  ASSERT_TRUE(box.ok()) << box.status().ToString();
+  V4l2CameraSetOptions options = TwoCameras();
+  options.max_wait_periods = 10.0;
+  options.sync_box = std::move(box.value());
+  auto set = V4l2CameraSet::Open(options, io);
+  ASSERT_TRUE(set.ok()) << set.status().ToString();
+
+  std::vector<CameraFrameSet> sets;
+  auto on_pulse = [](const CameraFrameSet& s) { return s.exposure_ns % (10 * kMs) == 0; };
+  Stream(
+      **set, 10.0, [&] { return std::count_if(sets.begin(), sets.end(), on_pulse) >= 30; }, &sets);
+  ASSERT_GE(std::count_if(sets.begin(), sets.end(), on_pulse), 30);
+  // Frames from before the first pulse are grouped by their timestamps; from then on every set
+  // has its pulse's instant, and each camera's frame its lag after it.
+  for (auto it = std::find_if(sets.begin(), sets.end(), on_pulse); it != sets.end(); ++it) {
+    ASSERT_TRUE(on_pulse(*it)) << "set " << it->number << " at " << it->exposure_ns;
+    for (int c = 0; c < 2; ++c) {
+      if (it->images[c].valid) {
+        EXPECT_EQ(it->images[c].exposure_ns - it->exposure_ns, (1 + 2 * c) * kMs) << "camera " << c;
+      }
+    }
+  }
+  const CameraSourceHealth health = (*set)->Health();
+  EXPECT_EQ(health.cameras[0].problem, "");
+  EXPECT_EQ(health.cameras[1].problem, "");
+  EXPECT_TRUE(options.sync_box->connected());
+  EXPECT_GE(options.sync_box->Health().pulses, 30);
 }
 
 TEST(V4l2CameraSet, SurvivesAVanishedCameraAndReopensItByIdentity) {

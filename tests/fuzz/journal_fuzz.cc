@@ -1,15 +1,19 @@
-// libFuzzer entry for the journal reader. Any bytes must fail to open with an error naming the
-// source, or read as records that, with the header and the bytes skipped, account for every input
-// byte exactly; anything else aborts so the fuzzer keeps the input. Half the mutations re-seal the
-// checksums afterwards, so mutated lengths and header fields get past the CRCs to the code behind
-// them.
+// libFuzzer entry for the journal reader and, on the same bytes, the camera image recording that
+// is stored in one. Any bytes must fail to open with an error naming the source, or read as records
+// that, with the header and the bytes skipped, account for every input byte exactly; as a camera
+// recording they must fail to open naming the source, or play to the end with every set shaped as
+// its cameras are. Anything else aborts so the fuzzer keeps the input. Half the mutations re-seal
+// the checksums afterwards, so mutated lengths and header fields get past the CRCs to the code
+// behind them.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <span>
 #include <string>
+#include <vector>
 
+#include "mimic/capture/camera_recording.h"
 #include "mimic/capture/journal.h"
 
 namespace {
@@ -52,6 +56,36 @@ void Reseal(uint8_t* data, size_t size) {
   }
 }
 
+// `bytes` opened as a journal of `kind`.
+void CheckCameraRecording(std::span<const uint8_t> bytes, const std::string& kind) {
+  auto replay = mimic::capture::RecordedCameraSource::OpenBytes(bytes, kName);
+  if (!replay.ok()) {
+    Check(replay.status().message().starts_with(std::string(kName) + ": "));
+    return;
+  }
+  Check(kind == mimic::capture::kCameraJournalKind);
+  const std::vector<mimic::capture::CameraInfo>& cameras = (*replay)->cameras();
+  Check(!cameras.empty());
+  mimic::capture::CameraFrameSet set;
+  int64_t sets = 0;
+  while (true) {
+    auto more = (*replay)->Next(&set, 0);
+    Check(more.ok());
+    if (!*more) break;
+    ++sets;
+    Check(set.images.size() == cameras.size());
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      const mimic::capture::CameraImage& image = set.images[c];
+      const int width = image.valid ? cameras[c].width : 0, height = image.valid ? cameras[c].height : 0;
+      Check(image.width == width && image.height == height && image.stride == width);
+      Check(image.pixels.size() == size_t(width) * size_t(height));
+    }
+  }
+  Check((*replay)->finished() && (*replay)->Health().sets == sets);
+  for (const std::string& warning : (*replay)->warnings())
+    Check(warning.starts_with(std::string(kName) + ": "));
+}
+
 }  // namespace
 
 extern "C" size_t LLVMFuzzerMutate(uint8_t* data, size_t size, size_t max_size);
@@ -87,5 +121,6 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (const std::string& warning : reader->warnings()) Check(warning.starts_with(std::string(kName) + ": "));
   auto again = reader->Next(&record);
   Check(again.ok() && !*again);
+  CheckCameraRecording(std::span<const uint8_t>(data, size), reader->kind());
   return 0;
 }

@@ -21,6 +21,7 @@
 
 #include "mimic/app/latency_histogram.h"
 #include "mimic/capture/camera_markers.h"
+#include "mimic/capture/camera_recording.h"
 #include "mimic/capture/natnet_client.h"
 #include "mimic/capture/udp.h"
 #include "mimic/core/status.h"
@@ -40,6 +41,9 @@ struct LiveOptions {
   // mimic's own cameras instead of a NatNet server (shared: options are copied). The recording
   // then holds the triangulated points as NatNet 3.0 frames, so it replays like a network session.
   std::shared_ptr<capture::CameraMarkerSource> cameras;
+  // The recorder of the cameras' images inside `cameras` (which owns it), if any: shown in the
+  // health, closed by Stop, which returns its error.
+  capture::RecordingCameraSource* image_recording = nullptr;
   // The actor's neutral markers with roles; without one the pipeline receives, records raw and
   // shows the points.
   std::optional<tracking::MarkerTemplate> marker_template;
@@ -100,6 +104,10 @@ struct LiveCounters {
   std::atomic<bool> audio_failed{false};  // the input could not be opened or stopped delivering
   std::atomic<bool> acquired{false};
   std::atomic<bool> recording{false}, recording_failed{false};
+  // The cameras' images (LiveOptions::image_recording): sets durable, and those the queue to the
+  // disk had no room for; republished about once a second.
+  std::atomic<int64_t> images_recorded{0}, images_left_out{0};
+  std::atomic<bool> recording_images{false}, images_failed{false};
 };
 
 class LivePipeline {

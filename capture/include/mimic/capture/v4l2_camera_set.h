@@ -4,6 +4,10 @@
 // its driver gone) is marked not streaming with a problem naming it while the others go on, and is
 // looked for again by its identity about once a second; when it is back it is reopened with the
 // same format and controls, and the reconnect counted.
+//
+// With a sync box the box's pulses time the sets (ExposureGrouper's pulse mode): each set's
+// exposure_ns is its trigger pulse's instant. A camera whose frames do not follow the pulses has
+// a problem saying so.
 #pragma once
 
 #include <memory>
@@ -12,6 +16,7 @@
 #include <vector>
 
 #include "mimic/capture/camera_source.h"
+#include "mimic/capture/sync_box.h"
 #include "mimic/capture/v4l2_camera.h"
 #include "mimic/capture/v4l2_io.h"
 #include "mimic/core/status.h"
@@ -26,6 +31,7 @@ struct V4l2CameraSetOptions {
   // the set's instant. Frames stamped at the end of the frame arrive at once, those stamped at
   // the start of the exposure one period later.
   double max_wait_periods = 2.0;
+  std::shared_ptr<SyncBox> sync_box;  // optional: triggers the cameras, at their frame rate
 
   Status Validate() const;
 };

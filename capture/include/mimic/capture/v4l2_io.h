@@ -1,7 +1,8 @@
 // The operating-system calls the V4L2 cameras make, behind an interface so that tests can stand a
 // fake kernel in: device nodes with their ioctls, mmap'ed buffers and poll, and the sysfs files
-// that give a camera its stable identity. Every call keeps its system call's convention (-1 and
-// errno on failure, MAP_FAILED from Mmap), so the camera code reads like plain V4L2 code.
+// that give a camera its stable identity, and the USB bus for the serial numbers sysfs lacks. Every
+// call keeps its system call's convention (-1 and errno on failure, MAP_FAILED from Mmap), so the
+// camera code reads like plain V4L2 code.
 #pragma once
 
 #include <poll.h>
@@ -13,6 +14,8 @@
 #include <vector>
 
 namespace mimic::capture {
+
+class UsbTransport;
 
 // Implementations are thread-safe: each camera thread of a V4l2CameraSet calls in.
 class V4l2Io {
@@ -31,6 +34,9 @@ class V4l2Io {
   virtual std::vector<std::string> ListDirectory(const std::string& path) = 0;
   virtual std::optional<std::string> ReadTextFile(const std::string& path) = 0;
   virtual std::optional<std::string> RealPath(const std::string& path) = 0;
+  // Where a camera's USB device has no serial attribute in sysfs, its iSerialNumber is read from
+  // the device itself through this; nullptr: sysfs alone.
+  virtual UsbTransport* Usb() { return nullptr; }
 };
 
 // The running kernel.
