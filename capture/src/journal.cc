@@ -12,6 +12,7 @@
 
 #include "byte_source.h"
 #include "durable_file.h"
+#include "little_endian.h"
 
 namespace mimic::capture {
 namespace {
@@ -33,17 +34,6 @@ constexpr std::array<uint32_t, 256> MakeCrc32cTable() {
   return table;
 }
 constexpr std::array<uint32_t, 256> kCrc32cTable = MakeCrc32cTable();
-
-void PutU32(uint8_t* p, uint32_t v) {
-  for (int i = 0; i < 4; ++i) p[i] = uint8_t(v >> (8 * i));
-}
-void PutU64(uint8_t* p, uint64_t v) {
-  for (int i = 0; i < 8; ++i) p[i] = uint8_t(v >> (8 * i));
-}
-uint32_t GetU32(const uint8_t* p) {
-  return uint32_t(p[0]) | uint32_t(p[1]) << 8 | uint32_t(p[2]) << 16 | uint32_t(p[3]) << 24;
-}
-uint64_t GetU64(const uint8_t* p) { return uint64_t(GetU32(p)) | uint64_t(GetU32(p + 4)) << 32; }
 
 // The checksum of a record header: length, type, time and payload checksum.
 uint32_t HeaderCrc(uint32_t seed, const uint8_t* header) { return Crc32c({header + 4, 20}, seed); }
@@ -90,21 +80,21 @@ Result<JournalWriter> JournalWriter::Create(const std::filesystem::path& path,
   std::random_device random;
   const uint64_t id = uint64_t(random()) << 32 | random();
   uint8_t id_bytes[8];
-  PutU64(id_bytes, id);
+  StoreLittleEndian<uint64_t>(id_bytes, id);
   w.record_seed_ = Crc32c(id_bytes);
 
   std::vector<uint8_t> header(kFixedHeaderBytes + kind.size() + metadata.size() + 4);
   std::memcpy(header.data(), kMagic, 8);
-  PutU32(&header[8], kVersion);
-  PutU64(&header[12], id);
-  PutU32(&header[20], uint32_t(kind.size()));
-  PutU32(&header[24], uint32_t(metadata.size()));
+  StoreLittleEndian<uint32_t>(&header[8], kVersion);
+  StoreLittleEndian<uint64_t>(&header[12], id);
+  StoreLittleEndian<uint32_t>(&header[20], uint32_t(kind.size()));
+  StoreLittleEndian<uint32_t>(&header[24], uint32_t(metadata.size()));
   std::memcpy(&header[kFixedHeaderBytes], kind.data(), kind.size());
   if (!metadata.empty()) {
     std::memcpy(&header[kFixedHeaderBytes + kind.size()], metadata.data(), metadata.size());
   }
   const size_t crc_at = header.size() - 4;
-  PutU32(&header[crc_at], Crc32c({header.data(), crc_at}));
+  StoreLittleEndian<uint32_t>(&header[crc_at], Crc32c({header.data(), crc_at}));
 
   // O_EXCL: an existing journal may be a recording that never closed; it must be recovered, not
   // replaced.
@@ -180,12 +170,12 @@ Status JournalWriter::Append(uint32_t type, int64_t time_ns, std::span<const uin
                            std::to_string(kJournalMaxPayloadBytes));
   }
   uint8_t header[kJournalRecordHeaderBytes];
-  PutU32(header, kSyncWord);
-  PutU32(header + 4, uint32_t(payload.size()));
-  PutU32(header + 8, type);
-  PutU64(header + 12, uint64_t(time_ns));
-  PutU32(header + 20, Crc32c(payload, record_seed_));
-  PutU32(header + 24, HeaderCrc(record_seed_, header));
+  StoreLittleEndian<uint32_t>(header, kSyncWord);
+  StoreLittleEndian<uint32_t>(header + 4, uint32_t(payload.size()));
+  StoreLittleEndian<uint32_t>(header + 8, type);
+  StoreLittleEndian<uint64_t>(header + 12, uint64_t(time_ns));
+  StoreLittleEndian<uint32_t>(header + 20, Crc32c(payload, record_seed_));
+  StoreLittleEndian<uint32_t>(header + 24, HeaderCrc(record_seed_, header));
 
   const size_t record_bytes = sizeof(header) + payload.size();
   if (buffered_ + record_bytes > buffer_.size()) MIMIC_RETURN_IF_ERROR(WriteBuffer());
@@ -261,13 +251,13 @@ Result<JournalReader> JournalReader::OpenSource(std::unique_ptr<ByteSource> sour
   uint8_t fixed[kFixedHeaderBytes];
   MIMIC_RETURN_IF_ERROR(source->ReadAt(0, fixed));
   if (std::memcmp(fixed, kMagic, 8) != 0) return DataLoss(r.name_ + ": byte 0: not a mimic journal");
-  const uint32_t version = GetU32(fixed + 8);
+  const uint32_t version = LoadLittleEndian<uint32_t>(fixed + 8);
   if (version != kVersion) {
     return Unsupported(r.name_ + ": byte 8: journal format version " + std::to_string(version) +
                        "; this build reads version " + std::to_string(kVersion));
   }
-  const uint32_t kind_bytes = GetU32(fixed + 20);
-  const uint32_t metadata_bytes = GetU32(fixed + 24);
+  const uint32_t kind_bytes = LoadLittleEndian<uint32_t>(fixed + 20);
+  const uint32_t metadata_bytes = LoadLittleEndian<uint32_t>(fixed + 24);
   if (kind_bytes == 0 || kind_bytes > kJournalMaxKindBytes) {
     return DataLoss(r.name_ + ": byte 20: kind length " + std::to_string(kind_bytes) + " is not in 1.." +
                     std::to_string(kJournalMaxKindBytes));
@@ -284,7 +274,7 @@ Result<JournalReader> JournalReader::OpenSource(std::unique_ptr<ByteSource> sour
   std::vector<uint8_t> header(header_bytes);
   MIMIC_RETURN_IF_ERROR(source->ReadAt(0, header));
   const size_t crc_at = header.size() - 4;
-  if (Crc32c({header.data(), crc_at}) != GetU32(&header[crc_at])) {
+  if (Crc32c({header.data(), crc_at}) != LoadLittleEndian<uint32_t>(&header[crc_at])) {
     return DataLoss(r.name_ + ": byte " + std::to_string(crc_at) + ": journal header checksum mismatch");
   }
   r.kind_.assign(reinterpret_cast<const char*>(&header[kFixedHeaderBytes]), kind_bytes);
@@ -311,20 +301,22 @@ Result<bool> JournalReader::ReadRecordAt(uint64_t at, JournalRecord* out) {
   if (size_ - at < kJournalRecordHeaderBytes) return false;
   uint8_t header[kJournalRecordHeaderBytes];
   MIMIC_RETURN_IF_ERROR(source_->ReadAt(at, header));
-  if (GetU32(header) != kSyncWord || HeaderCrc(record_seed_, header) != GetU32(header + 24)) return false;
-  const uint32_t length = GetU32(header + 4);
+  if (LoadLittleEndian<uint32_t>(header) != kSyncWord ||
+      HeaderCrc(record_seed_, header) != LoadLittleEndian<uint32_t>(header + 24))
+    return false;
+  const uint32_t length = LoadLittleEndian<uint32_t>(header + 4);
   if (length > kJournalMaxPayloadBytes || length > size_ - at - kJournalRecordHeaderBytes) return false;
   out->payload.resize(length);
   MIMIC_RETURN_IF_ERROR(source_->ReadAt(at + kJournalRecordHeaderBytes, out->payload));
-  if (Crc32c(out->payload, record_seed_) != GetU32(header + 20)) return false;
-  out->type = GetU32(header + 8);
-  out->time_ns = int64_t(GetU64(header + 12));
+  if (Crc32c(out->payload, record_seed_) != LoadLittleEndian<uint32_t>(header + 20)) return false;
+  out->type = LoadLittleEndian<uint32_t>(header + 8);
+  out->time_ns = int64_t(LoadLittleEndian<uint64_t>(header + 12));
   return true;
 }
 
 Result<uint64_t> JournalReader::FindSyncWord(uint64_t from) {
   uint8_t sync[4];
-  PutU32(sync, kSyncWord);
+  StoreLittleEndian<uint32_t>(sync, kSyncWord);
   const std::string_view needle(reinterpret_cast<const char*>(sync), 4);
   while (size_ >= 4 && from <= size_ - 4) {
     // Candidates that fail come in runs: search the loaded window before reading another.

@@ -8,6 +8,8 @@
 #include <string_view>
 #include <type_traits>
 
+#include "little_endian.h"
+
 namespace mimic::capture::natnet {
 namespace {
 
@@ -32,26 +34,6 @@ Status CheckSupported(const Version& v, const char* message) {
   if (v.AtLeast(2, 0) && v.major <= 4) return Status::Ok();
   return Unsupported(std::string(message) + ": NatNet " + v.ToString() +
                      " is not supported (mimic decodes 2.0 to 4.x)");
-}
-
-// Little-endian loads and stores, whatever the host's byte order.
-template <typename T>
-using BitsOf = std::conditional_t<
-    sizeof(T) == 1,
-    uint8_t,
-    std::conditional_t<sizeof(T) == 2, uint16_t, std::conditional_t<sizeof(T) == 4, uint32_t, uint64_t>>>;
-
-template <typename T>
-T Load(const uint8_t* p) {
-  BitsOf<T> bits = 0;
-  for (size_t i = 0; i < sizeof(T); ++i) bits = BitsOf<T>(bits | BitsOf<T>(p[i]) << (8 * i));
-  return std::bit_cast<T>(bits);
-}
-
-template <typename T>
-void Store(uint8_t* p, T value) {
-  const auto bits = std::bit_cast<BitsOf<T>>(value);
-  for (size_t i = 0; i < sizeof(T); ++i) p[i] = uint8_t(bits >> (8 * i));
 }
 
 // Bounds-checked reading of one payload. Reads return false once one fails, and error() says where
@@ -107,7 +89,7 @@ class Reader {
   // Unchecked: only for bytes a Need() has covered.
   template <typename T>
   T Take() {
-    const T value = Load<T>(data_ + pos_);
+    const T value = LoadLittleEndian<T>(data_ + pos_);
     pos_ += sizeof(T);
     return value;
   }
@@ -677,7 +659,7 @@ class Writer {
 
   template <typename T>
   void Put(T value) {
-    Store(Grow(sizeof(T)), value);
+    StoreLittleEndian(Grow(sizeof(T)), value);
   }
   void PutVector3(const Eigen::Vector3f& v) {
     for (int i = 0; i < 3; ++i) Put(v[i]);
@@ -701,7 +683,7 @@ class Writer {
     Put<uint32_t>(0);
     return at;
   }
-  void PatchByteCount(size_t at) { Store(out_.data() + at, uint32_t(pos_ - at - 4)); }
+  void PatchByteCount(size_t at) { StoreLittleEndian(out_.data() + at, uint32_t(pos_ - at - 4)); }
 
   void Header(MessageId id) {
     Put(uint16_t(id));
@@ -710,7 +692,7 @@ class Writer {
   Status FinishHeader(const char* message) {
     const size_t payload = pos_ - kHeaderBytes;
     if (payload > kMaxPayloadBytes) return TooLarge(message, payload);
-    Store(out_.data() + 2, uint16_t(payload));
+    StoreLittleEndian(out_.data() + 2, uint16_t(payload));
     return Status::Ok();
   }
   static Status TooLarge(const char* message, uint64_t bytes) {
@@ -955,8 +937,8 @@ Result<Header> DecodeHeader(std::span<const uint8_t> datagram) {
                     " bytes, shorter than the 4-byte NatNet header");
   }
   Header header;
-  header.id = MessageId(Load<uint16_t>(datagram.data()));
-  header.payload_bytes = Load<uint16_t>(datagram.data() + 2);
+  header.id = MessageId(LoadLittleEndian<uint16_t>(datagram.data()));
+  header.payload_bytes = LoadLittleEndian<uint16_t>(datagram.data() + 2);
   if (header.payload_bytes > datagram.size() - kHeaderBytes) {
     return DataLoss("header: byte 2: payload count " + std::to_string(header.payload_bytes) +
                     " exceeds the " + std::to_string(datagram.size() - kHeaderBytes) +
