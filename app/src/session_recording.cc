@@ -19,9 +19,8 @@ namespace mimic::app {
 namespace {
 
 constexpr uint32_t kLabeledRecord = 1;
-constexpr uint32_t kAudioRecord = 1;
 // An audio record's payload: i64 lost frames, i64 overruns, then the float samples.
-constexpr size_t kAudioRecordHeaderBytes = 16;
+constexpr uint32_t kAudioRecord = 1;
 // The periods this far into the audio place it on the clock (see WriteSessionAudio).
 constexpr double kAudioStartWindowSeconds = 1.0;
 // Silence filled in for one gap at most: a wilder stamp is damage, not lost samples.
