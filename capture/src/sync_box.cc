@@ -9,6 +9,7 @@
 #include <utility>
 
 #include "little_endian.h"
+#include "reconnect_pacer.h"
 
 namespace mimic::capture {
 namespace {
@@ -400,19 +401,11 @@ void SyncBox::Lost(const std::string& why) {
 void SyncBox::Run(std::stop_token stop) {
   try {
     uint8_t packet[64];
-    const auto interval = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(options_.reopen_interval_s));
-    auto next_attempt = std::chrono::steady_clock::now();
+    ReconnectPacer reconnect(options_.reopen_interval_s);
     std::string gone;
     while (!stop.stop_requested()) {
       if (!device_) {
-        const auto now = std::chrono::steady_clock::now();
-        if (now < next_attempt) {
-          std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
-              next_attempt - now, std::chrono::milliseconds(50)));
-          continue;
-        }
-        next_attempt = now + interval;
+        if (!reconnect.AttemptDue()) continue;
         if (Status connected = Connect(); !connected.ok()) {
           // Still away, or back but unusable: the problem says which.
           if (connected.code() != StatusCode::kNotFound) {
@@ -436,7 +429,7 @@ void SyncBox::Run(std::stop_token stop) {
                  : std::string("reading pulses: ") + UsbStatusName(read.status));
         std::lock_guard lock(state_->mutex);
         gone = state_->health.problem;
-        next_attempt = std::chrono::steady_clock::now() + interval;
+        reconnect.Lost();
         continue;
       }
       OnPacket(std::span<const uint8_t>(packet, std::min(read.bytes, sizeof packet)), read.done_ns);

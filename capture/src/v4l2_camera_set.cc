@@ -12,6 +12,7 @@
 
 #include "mimic/capture/exposure_grouper.h"
 #include "mimic/core/spsc_ring.h"
+#include "reconnect_pacer.h"
 
 namespace mimic::capture {
 namespace {
@@ -206,18 +207,10 @@ void V4l2CameraSet::Capture(std::stop_token stop, size_t index) {
     image.pixels.reserve(size_t(info.width) * size_t(info.height));
     int64_t counted_drops = 0;
     std::string gone;  // the problem since the camera vanished
-    const auto interval = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-        std::chrono::duration<double>(options_.reopen_interval_s));
-    auto next_attempt = std::chrono::steady_clock::now();
+    ReconnectPacer reconnect(options_.reopen_interval_s);
     while (!stop.stop_requested()) {
       if (!camera.device) {
-        const auto now = std::chrono::steady_clock::now();
-        if (now < next_attempt) {
-          std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
-              next_attempt - now, std::chrono::milliseconds(50)));
-          continue;
-        }
-        next_attempt = now + interval;
+        if (!reconnect.AttemptDue()) continue;
         if (Reopen(camera, info, gone)) counted_drops = 0;
         continue;
       }
@@ -236,7 +229,7 @@ void V4l2CameraSet::Capture(std::stop_token stop, size_t index) {
         std::snprintf(every, sizeof every, "; looking for it every %.1f s", options_.reopen_interval_s);
         gone = grabbed.status().message() + every;
         Report(camera, gone, false);
-        next_attempt = std::chrono::steady_clock::now() + interval;
+        reconnect.Lost();
         continue;
       }
       if (!*grabbed) continue;
