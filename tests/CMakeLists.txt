@@ -21,7 +21,9 @@ mimic_add_test(calib_test
 
 # GCC 12 at -O1 with the sanitizers reports -Wmaybe-uninitialized inside <regex> (a libstdc++
 # false positive), which the golden test's parser of the SDK client's printout uses.
-set_source_files_properties(capture/natnet_test.cc PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(capture/natnet_test.cc PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)
+endif()
 mimic_add_test(capture_test
   SOURCES capture/c3d_reference_test.cc capture/c3d_writer_test.cc capture/text_export_test.cc
     capture/replay_source_test.cc

@@ -12,6 +12,9 @@
 namespace mimic::calib {
 namespace {
 
+// Rays 15 degrees apart: a depth error at most about four times the error across them.
+constexpr double kLengthMinRayAngleDeg = 15.0;
+
 using internal::CameraName;
 
 // One wand marker, `offset_mm` along the wand from its centre, seen by one camera in one frame.
@@ -244,7 +247,9 @@ Result<WandRefinementResult> RefineWithWand(std::span<const CameraModel> cameras
   }
 
   // The wand's length from its end markers triangulated freely, over the observations the solve
-  // kept (all of them before it).
+  // kept (all of them before it). Ends whose rays span less than kLengthMinRayAngleDeg are left
+  // out: two cameras facing each other across the volume measure depth many times worse than they
+  // measure across, and one such frame would dominate the spread that judges the calibration.
   auto length_stats = [&](std::span<const CameraModel> rig) {
     std::vector<std::vector<PixelObservation>> ends(2 * used.size());
     for (int i = 0; i < solver.observation_count(); ++i) {
@@ -254,8 +259,8 @@ Result<WandRefinementResult> RefineWithWand(std::span<const CameraModel> cameras
     }
     std::vector<double> lengths;
     for (size_t f = 0; f < used.size(); ++f) {
-      const auto a = TriangulatePixels(rig, ends[2 * f]);
-      const auto b = TriangulatePixels(rig, ends[2 * f + 1]);
+      const auto a = TriangulatePixels(rig, ends[2 * f], kLengthMinRayAngleDeg);
+      const auto b = TriangulatePixels(rig, ends[2 * f + 1], kLengthMinRayAngleDeg);
       if (a && b) lengths.push_back((*b - *a).norm());
     }
     return std::make_pair(MeanAndSd(lengths), int(lengths.size()));

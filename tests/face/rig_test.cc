@@ -16,11 +16,9 @@ using mimic::testing::ShippedIctRig;
 
 // ICT vertices at landmarks (vertex_indices.json, Multi-PIE numbering in comments).
 constexpr uint32_t kMouthCornerL = 6213;   // 54
-constexpr uint32_t kMouthCornerR = 5708;   // 48
 constexpr uint32_t kUpperLipTopL = 4275;   // 52
 constexpr uint32_t kUpperLipMid = 0;       // 51
 constexpr uint32_t kLowerLipL = 6461;      // 56
-constexpr uint32_t kLowerLipMid = 5518;    // 57
 constexpr uint32_t kInnerBrowL = 3615;     // 22
 constexpr uint32_t kInnerBrowR = 1401;     // 21
 constexpr uint32_t kOuterBrowL = 2734;     // 25
