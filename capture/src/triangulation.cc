@@ -347,15 +347,15 @@ void MultiViewTriangulator::BirthTwoViewMarkers(int64_t time_ns, MarkerFrame* ou
       }
       hypotheses_.push_back({int(k), track});
     }
-    // A blob in two hypotheses that have both lasted goes to the one that has kept to its rays
-    // clearly better (a ghost drifts off them as its markers move); else neither is born yet.
+    // A hypothesis that has lasted is born when it has kept to its rays clearly better than every
+    // other hypothesis on its blobs, however young (a ghost drifts off its rays as its markers
+    // move; a marker's own pair, even just started again, keeps to them); else it waits.
     for (size_t c = 0; c < cameras_.size(); ++c) {
       best_claim_[c].assign(normalized_[c].size(), {-1, kNoResidual, kNoResidual});
     }
     auto lasted = [&](const Hypothesis& h) { return h.track.frames >= options_.two_view_birth_frames; };
     for (size_t k = 0; k < hypotheses_.size(); ++k) {
       const Hypothesis& h = hypotheses_[k];
-      if (!lasted(h)) continue;
       const double mean = h.track.residual_sum_px / h.track.frames;
       for (const View& v : two_view_[size_t(h.sighting)].views.span()) {
         BlobClaim& claim = best_claim_[size_t(v.camera)][size_t(v.blob)];

@@ -33,8 +33,8 @@ struct TriangulationOptions {
   int min_views_new = 3;
   int min_views_tracked = 2;
   // A marker seen by two cameras only is born once its pair has lasted this many consecutive
-  // frames, moving as a marker can, and no other pair as old holds either of its blobs unless it
-  // kept to its rays less than half as well (0: never).
+  // frames, moving as a marker can, and every other pair on either of its blobs kept to its rays
+  // less than half as well (0: never).
   int two_view_birth_frames = 3;
   double max_speed_mm_s = 4000.0;  // faster "motion" is a mismatch: the track restarts
   // Rays closer to parallel than this carry no depth (degrees between them).
@@ -166,7 +166,7 @@ class MultiViewTriangulator {
   std::vector<Hypothesis> hypotheses_;
   std::vector<uint8_t> waiting_taken_;
   static constexpr double kNoResidual = 1e300;
-  struct BlobClaim {  // the lasting hypotheses holding a blob: the best one, by mean residual
+  struct BlobClaim {  // the hypotheses holding a blob: the best one, by mean residual
     int hypothesis;
     double best_px, runner_up_px;
   };
