@@ -11,10 +11,10 @@
 #include <csignal>
 #include <cstdlib>
 #include <fstream>
-#include <random>
 
 #include "mimic/capture/camera_markers.h"
 #include "mimic/capture/synthetic_cameras.h"
+#include "support/marker_cloud.h"
 #include "support/temp_dir.h"
 #include "support/test_data.h"
 
@@ -25,16 +25,7 @@ using mimic::testing::TempDir;
 
 // Markers spread through the middle of the 1 m cube, at least 80 mm apart.
 std::vector<Eigen::Vector3d> SpreadMarkers(int count) {
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> coordinate(-400.0, 400.0);
-  std::vector<Eigen::Vector3d> markers;
-  while (int(markers.size()) < count) {
-    const Eigen::Vector3d p(coordinate(rng), coordinate(rng), coordinate(rng));
-    bool apart = true;
-    for (const Eigen::Vector3d& q : markers) apart = apart && (p - q).norm() > 80.0;
-    if (apart) markers.push_back(p);
-  }
-  return markers;
+  return mimic::testing::MarkerCloud(count, 5, 400.0, 80.0);
 }
 
 // Four cameras around drifting markers, with noise and dropped images, so the sets carry invalid

@@ -15,6 +15,7 @@
 #include "mimic/capture/camera_markers.h"
 #include "mimic/capture/synthetic_cameras.h"
 #include "support/face_camera_rig.h"
+#include "support/marker_cloud.h"
 
 namespace mimic::capture {
 namespace {
@@ -26,16 +27,7 @@ double Median(std::vector<double> v) {
 
 // Markers spread through the 1 m cube, at least 60 mm apart.
 std::vector<Eigen::Vector3d> CubeMarkers(int count, uint64_t seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> coordinate(-450.0, 450.0);
-  std::vector<Eigen::Vector3d> markers;
-  while (int(markers.size()) < count) {
-    const Eigen::Vector3d p(coordinate(rng), coordinate(rng), coordinate(rng));
-    bool apart = true;
-    for (const Eigen::Vector3d& q : markers) apart = apart && (p - q).norm() > 60.0;
-    if (apart) markers.push_back(p);
-  }
-  return markers;
+  return mimic::testing::MarkerCloud(count, seed, 450.0, 60.0);
 }
 
 // Each marker's pixel in every camera that sees it, moved by `noise_px` (a Gaussian per coordinate)
